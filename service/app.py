@@ -1,0 +1,68 @@
+"""The FastAPI application: routers, problem+json errors, body limit, database on app.state.
+
+The API process validates and stores; it never runs a simulation (workers do, see worker.py).
+A new resource adds its router to ``ROUTERS`` and, for uploads, its body limit to
+``BODY_LIMITS``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import APIRouter, FastAPI
+from prometheus_client import CollectorRegistry
+
+from . import health, problems
+from .db import Database
+from .jobs import routes as jobs_routes
+from .limits import BodyLimit
+from .metrics import DatabaseCollector
+from .settings import Settings, get_settings
+
+ROUTERS: list[APIRouter] = [health.router, jobs_routes.router]
+BODY_LIMITS: dict[str, int] = {}
+"""Per path-prefix request body limits in bytes; every other route gets ``max_body_bytes``."""
+
+
+def create_app(settings: Settings | None = None, db: Database | None = None) -> FastAPI:
+    """The app over ``db`` (made from ``settings`` when not given; the schema must be at head)."""
+    settings = settings or get_settings()
+    database = db or Database(settings)
+    owns_db = db is None
+
+    @asynccontextmanager
+    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+        yield
+        if owns_db:
+            database.dispose()
+
+    app = FastAPI(
+        title="babt",
+        version=_version(),
+        summary="Behind-armour blunt trauma simulations as a job service",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    app.state.db = database
+    registry = CollectorRegistry(auto_describe=False)
+    registry.register(DatabaseCollector(database))
+    app.state.metrics_registry = registry
+    problems.install(app)
+    app.add_middleware(
+        BodyLimit,  # type: ignore[arg-type]
+        default_bytes=settings.max_body_bytes,
+        limits=BODY_LIMITS,
+    )
+    for router in ROUTERS:
+        app.include_router(router)
+    return app
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("babt")
+    except Exception:
+        return "0"

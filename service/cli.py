@@ -1,0 +1,179 @@
+"""The ``babt`` command line: ``serve``, ``worker``, ``keys create``; ``run``, ``compare``,
+``effects`` and ``paper`` belong to the solver (``solver.cli``) and are handed over unchanged.
+
+Exit status 0 on success; on bad input a one-line error on stderr and status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import signal
+import sys
+import threading
+from collections.abc import Sequence
+
+SOLVER_COMMANDS = {
+    "run": "run_command",
+    "compare": "compare_command",
+    "effects": "effects_command",
+    "paper": "paper_command",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        print(f"{self.prog}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def _positive_port(text: str) -> int:
+    value = int(text)
+    if not 0 < value < 65536:
+        raise argparse.ArgumentTypeError(f"{text} is not a TCP port")
+    return value
+
+
+def _count(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text} is negative")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="babt", description="Behind-armour blunt trauma: solver and service")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    serve = sub.add_parser("serve", help="the HTTP API plus N local worker processes")
+    serve.add_argument("--host", default="127.0.0.1")
+    serve.add_argument("--port", type=_positive_port, default=8000)
+    serve.add_argument("--workers", type=_count, default=1, help="worker processes (0: API only)")
+
+    worker = sub.add_parser("worker", help="worker processes only, against DATABASE_URL")
+    worker.add_argument("--concurrency", type=_count, default=1)
+
+    keys = sub.add_parser("keys", help="API keys")
+    keys_sub = keys.add_subparsers(dest="keys_command", required=True, parser_class=_Parser)
+    create = keys_sub.add_parser("create", help="create a key (and the tenant if new)")
+    create.add_argument("--tenant", required=True)
+
+    for name in SOLVER_COMMANDS:
+        sub.add_parser(name, help=f"solver command (babt {name} --help)", add_help=False)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    if args_list and args_list[0] in SOLVER_COMMANDS:
+        import solver.cli
+
+        return int(getattr(solver.cli, SOLVER_COMMANDS[args_list[0]])(args_list[1:]))
+    args = build_parser().parse_args(args_list)
+    logging.basicConfig(
+        level=os.environ.get("BABT_LOG_LEVEL", "INFO"),
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        if args.command == "serve":
+            return serve(args.host, args.port, args.workers)
+        if args.command == "worker":
+            return work(args.concurrency)
+        return create_key(args.tenant)
+    except _StartError as exc:
+        print(f"babt {args.command}: {exc}", file=sys.stderr)
+        return 2
+
+
+class _StartError(Exception):
+    pass
+
+
+def _prepared_database():  # type: ignore[no-untyped-def]
+    """Settings and a database upgraded to the head migration (refusing a newer schema)."""
+    import sqlalchemy.exc as sa_exc
+
+    from .db import Database
+    from .migrate import SchemaError, upgrade_to_head
+    from .settings import Settings
+
+    try:
+        settings = Settings()
+    except Exception as exc:
+        raise _StartError(f"bad setting: {str(exc).splitlines()[0]}") from None
+    try:
+        db = Database(settings)
+        upgrade_to_head(db)
+    except SchemaError as exc:
+        raise _StartError(str(exc)) from None
+    except (sa_exc.ArgumentError, sa_exc.OperationalError, ImportError) as exc:
+        raise _StartError(f"database {settings.database_url!r}: {_line(exc)}") from None
+    return settings, db
+
+
+def _line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def create_key(tenant: str) -> int:
+    from .tenants.service import create_api_key
+
+    if not tenant.strip() or len(tenant) > 100:
+        raise _StartError("--tenant must be 1 to 100 characters")
+    _settings, db = _prepared_database()
+    with db.session(write=True) as session:
+        _tenant, key = create_api_key(session, tenant_name=tenant.strip())
+    db.dispose()
+    print(f"API key for tenant {tenant.strip()}: {key}")
+    return 0
+
+
+def work(concurrency: int) -> int:
+    from .worker import WorkerPool
+
+    if concurrency < 1:
+        raise _StartError("--concurrency must be at least 1")
+    settings, db = _prepared_database()
+    db.dispose()
+    pool = WorkerPool(settings, concurrency)
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    pool.start()
+    logging.getLogger(__name__).info("started %d worker processes", concurrency)
+    pool.supervise(stop)
+    pool.stop()
+    return 0
+
+
+def serve(host: str, port: int, workers: int) -> int:
+    import uvicorn
+
+    from .app import create_app
+    from .worker import WorkerPool
+
+    settings, db = _prepared_database()
+    pool = WorkerPool(settings, workers) if workers else None
+    stop = threading.Event()
+    supervisor = None
+    if pool is not None:
+        pool.start()
+        supervisor = threading.Thread(target=pool.supervise, args=(stop,), daemon=True)
+        supervisor.start()
+    try:
+        config = uvicorn.Config(
+            create_app(settings, db), host=host, port=port, log_level="info", access_log=False
+        )
+        uvicorn.Server(config).run()
+    finally:
+        stop.set()
+        if pool is not None:
+            pool.stop()
+        db.dispose()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,95 @@
+"""/v1/jobs: thin routes over ``jobs.service`` (sync defs: they run in the thread pool)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Header, Query, Response
+from fastapi.responses import JSONResponse, PlainTextResponse
+
+from solver.spec import JobSpec
+
+from ..auth import CurrentTenant
+from ..deps import DatabaseDep, ReadSession
+from . import histories as hist_codec
+from . import service
+from .schemas import HistoryFormat, JobOut, JobPage, Status
+
+router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
+
+
+@router.post("", status_code=202, response_model=JobOut)
+def submit_job(
+    spec: JobSpec,
+    tenant: CurrentTenant,
+    db: DatabaseDep,
+    response: Response,
+    idempotency_key: Annotated[str | None, Header()] = None,
+) -> JobOut:
+    """Queue a simulation of the spec (SPEC.md); poll the ``Location`` for its status."""
+    job, _created = service.submit_simulation(
+        db, tenant_id=tenant.id, spec=spec, idempotency_key=idempotency_key
+    )
+    response.headers["Location"] = f"/v1/jobs/{job.id}"
+    return JobOut.of(job)
+
+
+@router.get("", response_model=JobPage)
+def list_jobs(
+    tenant: CurrentTenant,
+    session: ReadSession,
+    status: Status | None = None,
+    limit: Annotated[int, Query(ge=1, le=service.MAX_PAGE)] = 50,
+    cursor: str | None = None,
+) -> JobPage:
+    """The tenant's jobs, newest first; pass ``next_cursor`` back as ``cursor`` for more."""
+    jobs, next_cursor = service.list_jobs(
+        session, tenant_id=tenant.id, status=status, limit=limit, cursor=cursor
+    )
+    return JobPage(items=[JobOut.of(j) for j in jobs], next_cursor=next_cursor)
+
+
+@router.get("/{job_id}", response_model=JobOut)
+def get_job(job_id: str, tenant: CurrentTenant, session: ReadSession) -> JobOut:
+    return JobOut.of(service.get_job(session, tenant_id=tenant.id, job_id=job_id))
+
+
+@router.delete("/{job_id}", response_model=JobOut)
+def cancel_job(job_id: str, tenant: CurrentTenant, db: DatabaseDep) -> JobOut:
+    """Cancel a queued or running job; a running one stops at its next heartbeat."""
+    return JobOut.of(service.cancel_job(db, tenant_id=tenant.id, job_id=job_id))
+
+
+@router.get("/{job_id}/result")
+def get_result(job_id: str, tenant: CurrentTenant, session: ReadSession) -> Any:
+    """The result of RESULT.md; 409 problem+json while the job has not succeeded."""
+    return JSONResponse(service.get_result(session, tenant_id=tenant.id, job_id=job_id))
+
+
+@router.get("/{job_id}/histories")
+def get_histories(
+    job_id: str,
+    tenant: CurrentTenant,
+    session: ReadSession,
+    channels: str | None = None,
+    format: HistoryFormat = "json",
+    shot: Annotated[int, Query(ge=1)] = 1,
+) -> Any:
+    """Time histories of shot ``shot`` (SI units): JSON, the measurement CSV, or NumPy npz."""
+    names = [c.strip() for c in channels.split(",") if c.strip()] if channels else None
+    hist = service.get_histories(
+        session, tenant_id=tenant.id, job_id=job_id, shot=shot, channels=names
+    )
+    if format == "csv":
+        return PlainTextResponse(
+            hist_codec.to_csv(hist),
+            media_type="text/csv",
+            headers={"Content-Disposition": f'attachment; filename="{job_id}.shot{shot}.csv"'},
+        )
+    if format == "npz":
+        return Response(
+            hist_codec.to_npz(hist),
+            media_type="application/octet-stream",
+            headers={"Content-Disposition": f'attachment; filename="{job_id}.shot{shot}.npz"'},
+        )
+    return JSONResponse({"shot": shot, **hist.to_json()})

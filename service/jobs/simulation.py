@@ -1,0 +1,56 @@
+"""The ``simulation`` job kind: one spec through ``solver.simulate``, with result reuse.
+
+The solver is imported here, in the worker, never in the API process. A cached result is
+reused only when the spec hash, the solver version and the version of every effect plugin the
+spec uses all match (SPEC.md).
+"""
+
+from __future__ import annotations
+
+import time
+
+from .. import kinds, queue
+
+KIND = "simulation"
+
+
+def plugin_versions(spec: object) -> dict[str, str]:
+    """Versions of the effect plugins a spec uses, by effect name."""
+    from solver.effects import catalog
+
+    effects = catalog()
+    return {e.name: effects[e.name].version for e in spec.effects}  # type: ignore[attr-defined]
+
+
+def run(ctx: kinds.JobContext) -> kinds.Outcome:
+    """Solve the job's spec; a SolverError propagates (the worker fails the job at once)."""
+    import solver
+    from solver.spec import parse_spec, spec_sha256
+
+    spec = parse_spec(ctx.payload["spec"])
+    digest = spec_sha256(spec)
+    version = solver.solver_version()
+    plugins = plugin_versions(spec)
+    key = queue.cache_key(digest, version, plugins)
+    if ctx.settings.reuse_results:
+        existing = queue.find_result(ctx.db, key)
+        if existing is not None:
+            return kinds.Reused(existing)
+
+    t0 = time.perf_counter()
+    try:
+        result = solver.simulate(spec, progress=ctx.progress, cancelled=ctx.cancelled)
+    except solver.SolverCancelled:
+        raise kinds.JobCancelled from None
+    return kinds.Succeeded(
+        summary=result.summary,
+        histories=result.histories,
+        cache_key=key,
+        spec_sha256=digest,
+        solver_version=version,
+        plugin_versions=plugins,
+        wall_s=time.perf_counter() - t0,
+    )
+
+
+kinds.register(KIND, run)

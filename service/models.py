@@ -1,0 +1,9 @@
+"""Imports every resource's tables so that ``Base.metadata`` is complete (for Alembic)."""
+
+from __future__ import annotations
+
+
+def load_all_models() -> None:
+    """Import each resource's ``models`` module; a new resource adds its line here."""
+    from .jobs import models as _jobs  # noqa: F401
+    from .tenants import models as _tenants  # noqa: F401

@@ -1,0 +1,425 @@
+"""The job queue in the database: claim, heartbeat, fenced writes, retries, cancel, children.
+
+Claim is one statement on both dialects, ``UPDATE jobs ... WHERE id IN (SELECT id ... ORDER BY id
+LIMIT n FOR UPDATE SKIP LOCKED) RETURNING ...``; SQLite drops the ``FOR UPDATE`` and runs it
+under ``BEGIN IMMEDIATE`` (one writer). A claimed job carries ``lease_until``; an expired lease
+makes it claimable again. Every write a worker makes about a job it holds is fenced with
+``worker_id = :me AND attempts = :n AND status = 'running'``, so a worker whose lease was taken
+over (or whose job was cancelled) changes nothing. Times are naive UTC from the worker's clock;
+hosts are assumed synchronised (NTP) to well within a lease.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import secrets
+import socket
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import timedelta
+from typing import Any
+
+import sqlalchemy as sa
+from sqlalchemy.engine import Connection
+
+from .db import Database, utcnow
+from .jobs import histories as hist_codec
+from .jobs.models import (
+    ACTIVE,
+    CANCELLED,
+    FAILED,
+    QUEUED,
+    RUNNING,
+    SUCCEEDED,
+    WAITING,
+    History,
+    Job,
+    Result,
+)
+from .kinds import ChildJob, Succeeded
+
+JOBS = Job.__table__
+RESULTS = Result.__table__
+HISTORIES = History.__table__
+
+
+def new_worker_id() -> str:
+    return f"{socket.gethostname()[:60]}:{os.getpid()}:{secrets.token_hex(3)}"
+
+
+def new_job_id() -> str:
+    """A UUIDv7 (RFC 9562): 48-bit Unix milliseconds then random bits, so ids sort by time."""
+    ms = int(time.time() * 1000) & ((1 << 48) - 1)
+    rand = secrets.randbits(74)
+    value = (
+        (ms << 80) | (0x7 << 76) | ((rand >> 62) << 64) | (0b10 << 62) | (rand & ((1 << 62) - 1))
+    )
+    h = f"{value:032x}"
+    return f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:]}"
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A job held by a worker: ``(job_id, worker_id, attempts)`` is the fencing token."""
+
+    job_id: str
+    tenant_id: int
+    kind: str
+    payload: dict[str, Any]
+    step: int
+    attempts: int
+    worker_id: str
+
+
+def _fence(c: Claim) -> Any:
+    return sa.and_(
+        JOBS.c.id == c.job_id,
+        JOBS.c.worker_id == c.worker_id,
+        JOBS.c.attempts == c.attempts,
+        JOBS.c.status == RUNNING,
+    )
+
+
+def insert_job(
+    conn: Connection,
+    *,
+    tenant_id: int,
+    kind: str,
+    payload: dict[str, Any],
+    spec_sha256: str | None = None,
+    parent_id: str | None = None,
+    idempotency_key: str | None = None,
+    request_sha256: str | None = None,
+) -> str:
+    """Queue a new job and return its id."""
+    job_id = new_job_id()
+    conn.execute(
+        JOBS.insert().values(
+            id=job_id,
+            tenant_id=tenant_id,
+            kind=kind,
+            status=QUEUED,
+            payload=payload,
+            spec_sha256=spec_sha256,
+            parent_id=parent_id,
+            idempotency_key=idempotency_key,
+            request_sha256=request_sha256,
+            step=0,
+            pending_children=0,
+            attempts=0,
+            retry_base=0,
+            progress=0.0,
+            created_at=utcnow(),
+        )
+    )
+    return job_id
+
+
+def claim(
+    db: Database,
+    *,
+    worker_id: str,
+    kinds: Sequence[str],
+    lease_seconds: float,
+    max_attempts: int,
+    limit: int = 1,
+) -> list[Claim]:
+    """Atomically take up to ``limit`` claimable jobs of ``kinds``: queued, or running with an
+    expired lease and retries left."""
+    now = utcnow()
+    claimable = (
+        sa.select(JOBS.c.id)
+        .where(
+            sa.or_(
+                JOBS.c.status == QUEUED,
+                sa.and_(JOBS.c.status == RUNNING, JOBS.c.lease_until < now),
+            ),
+            JOBS.c.kind.in_(list(kinds)),
+            (JOBS.c.attempts - JOBS.c.retry_base) < max_attempts,
+        )
+        .order_by(JOBS.c.id)
+        .limit(limit)
+        .with_for_update(skip_locked=True)
+    )
+    stmt = (
+        JOBS.update()
+        .where(JOBS.c.id.in_(claimable))
+        .values(
+            status=RUNNING,
+            worker_id=worker_id,
+            attempts=JOBS.c.attempts + 1,
+            lease_until=now + timedelta(seconds=lease_seconds),
+            started_at=sa.func.coalesce(JOBS.c.started_at, now),
+            stage="claimed",
+        )
+        .returning(
+            JOBS.c.id, JOBS.c.tenant_id, JOBS.c.kind, JOBS.c.payload, JOBS.c.step, JOBS.c.attempts
+        )
+    )
+    with db.write() as conn:
+        rows = conn.execute(stmt).all()
+    return [
+        Claim(r.id, r.tenant_id, r.kind, r.payload, r.step, r.attempts, worker_id) for r in rows
+    ]
+
+
+def heartbeat(
+    db: Database, c: Claim, *, lease_seconds: float, progress: float, stage: str | None
+) -> bool:
+    """Extend the lease and record progress; False when the job is no longer ours."""
+    stmt = (
+        JOBS.update()
+        .where(_fence(c))
+        .values(
+            lease_until=utcnow() + timedelta(seconds=lease_seconds),
+            progress=min(max(float(progress), 0.0), 1.0),
+            stage=stage,
+        )
+    )
+    with db.write() as conn:
+        return conn.execute(stmt).rowcount == 1
+
+
+def complete(db: Database, c: Claim, outcome: Succeeded) -> bool:
+    """Store the result and its histories and mark the job succeeded, all or nothing, fenced."""
+    with db.write() as conn:
+        if not _take(conn, c):
+            return False
+        result_id = conn.execute(
+            RESULTS.insert()
+            .values(
+                kind=c.kind,
+                summary=outcome.summary,
+                cache_key=outcome.cache_key,
+                spec_sha256=outcome.spec_sha256,
+                solver_version=outcome.solver_version,
+                plugin_versions=outcome.plugin_versions,
+                wall_s=float(outcome.wall_s),
+                created_at=utcnow(),
+            )
+            .returning(RESULTS.c.id)
+        ).scalar_one()
+        rows = hist_codec.encode(result_id, outcome.histories)
+        if rows:
+            conn.execute(HISTORIES.insert(), rows)
+        _finish(conn, c.job_id, SUCCEEDED, result_id=result_id)
+    return True
+
+
+def link_result(db: Database, c: Claim, result_id: int) -> bool:
+    """Mark the job succeeded with an existing result (cache hit), fenced."""
+    with db.write() as conn:
+        if not _take(conn, c):
+            return False
+        _finish(conn, c.job_id, SUCCEEDED, result_id=result_id)
+    return True
+
+
+def spawn(
+    db: Database, c: Claim, children: Sequence[ChildJob], *, next_step: int, stage: str
+) -> bool:
+    """Queue child jobs and park this job until they end; with none, continue at once."""
+    with db.write() as conn:
+        if not _take(conn, c):
+            return False
+        for child in children:
+            insert_job(
+                conn,
+                tenant_id=c.tenant_id,
+                kind=child.kind,
+                payload=child.payload,
+                spec_sha256=child.spec_sha256,
+                parent_id=c.job_id,
+            )
+        conn.execute(
+            JOBS.update()
+            .where(JOBS.c.id == c.job_id)
+            .values(
+                status=WAITING if children else QUEUED,
+                step=next_step,
+                pending_children=len(children),
+                retry_base=JOBS.c.attempts,
+                worker_id=None,
+                lease_until=None,
+                stage=stage,
+            )
+        )
+    return True
+
+
+def fail(db: Database, c: Claim, *, error: dict[str, Any]) -> bool:
+    """Fail the job now (a deterministic failure), fenced."""
+    with db.write() as conn:
+        if not _take(conn, c):
+            return False
+        _finish(conn, c.job_id, FAILED, error=error)
+    return True
+
+
+def retry_or_fail(
+    db: Database, c: Claim, *, error: dict[str, Any], max_attempts: int
+) -> str | None:
+    """After a transient error: queue the job again if it has retries left, else fail it.
+
+    Returns the new status, or None when the job was no longer ours.
+    """
+    with db.write() as conn:
+        row = conn.execute(
+            sa.select(JOBS.c.attempts, JOBS.c.retry_base).where(_fence(c)).with_for_update()
+        ).first()
+        if row is None:
+            return None
+        if row.attempts - row.retry_base >= max_attempts:
+            error = {**error, "attempts": row.attempts}
+            _finish(conn, c.job_id, FAILED, error=error)
+            return FAILED
+        conn.execute(
+            JOBS.update()
+            .where(_fence(c))
+            .values(status=QUEUED, worker_id=None, lease_until=None, error=error, stage="retrying")
+        )
+        return QUEUED
+
+
+def release(db: Database, c: Claim) -> bool:
+    """Give the job back unfinished (worker stopping); the attempt is not counted against it."""
+    stmt = (
+        JOBS.update()
+        .where(_fence(c))
+        .values(
+            status=QUEUED,
+            worker_id=None,
+            lease_until=None,
+            retry_base=JOBS.c.retry_base + 1,
+            stage="released",
+        )
+    )
+    with db.write() as conn:
+        return conn.execute(stmt).rowcount == 1
+
+
+def reap_expired(db: Database, *, max_attempts: int) -> int:
+    """Fail running jobs whose lease expired with no retries left (their workers died)."""
+    now = utcnow()
+    stmt = (
+        JOBS.update()
+        .where(
+            JOBS.c.status == RUNNING,
+            JOBS.c.lease_until < now,
+            (JOBS.c.attempts - JOBS.c.retry_base) >= max_attempts,
+        )
+        .values(
+            status=FAILED,
+            finished_at=now,
+            lease_until=None,
+            error={
+                "type": "lease_expired",
+                "message": f"the worker stopped heartbeating on each of {max_attempts} attempts",
+            },
+        )
+        .returning(JOBS.c.parent_id)
+    )
+    with db.write() as conn:
+        parents = [p for (p,) in conn.execute(stmt).all()]
+        for parent_id in parents:
+            _child_ended(conn, parent_id)
+    return len(parents)
+
+
+def cancel(conn: Connection, job_id: str) -> bool:
+    """Cancel an active job and its active descendants; False when it had already ended."""
+    row = conn.execute(
+        sa.select(JOBS.c.status).where(JOBS.c.id == job_id).with_for_update()
+    ).first()
+    if row is None or row.status not in ACTIVE:
+        return False
+    _finish(conn, job_id, CANCELLED)
+    frontier = [job_id]
+    while frontier:
+        children = conn.execute(
+            JOBS.update()
+            .where(JOBS.c.parent_id.in_(frontier), JOBS.c.status.in_(ACTIVE))
+            .values(status=CANCELLED, finished_at=utcnow(), lease_until=None)
+            .returning(JOBS.c.id)
+        ).all()
+        frontier = [r.id for r in children]
+    return True
+
+
+def _take(conn: Connection, c: Claim) -> bool:
+    # Lock our row (PostgreSQL) and check the fence before writing anything else.
+    return conn.execute(sa.select(JOBS.c.id).where(_fence(c)).with_for_update()).first() is not None
+
+
+def _finish(
+    conn: Connection,
+    job_id: str,
+    status: str,
+    *,
+    result_id: int | None = None,
+    error: dict[str, Any] | None = None,
+) -> None:
+    values: dict[str, Any] = {
+        "status": status,
+        "finished_at": utcnow(),
+        "lease_until": None,
+        "error": error,
+    }
+    if status == SUCCEEDED:
+        values.update(result_id=result_id, progress=1.0, stage="done")
+    parent_id = conn.execute(
+        JOBS.update().where(JOBS.c.id == job_id).values(**values).returning(JOBS.c.parent_id)
+    ).scalar_one()
+    if parent_id is not None:
+        _child_ended(conn, parent_id)
+
+
+def _child_ended(conn: Connection, parent_id: str) -> None:
+    """One child of a waiting job ended: count it; the last one queues the continuation."""
+    conn.execute(
+        JOBS.update()
+        .where(JOBS.c.id == parent_id, JOBS.c.status == WAITING)
+        .values(pending_children=JOBS.c.pending_children - 1)
+    )
+    conn.execute(
+        JOBS.update()
+        .where(JOBS.c.id == parent_id, JOBS.c.status == WAITING, JOBS.c.pending_children <= 0)
+        .values(status=QUEUED, retry_base=JOBS.c.attempts, stage="continuing")
+    )
+
+
+def children_of(db: Database, job_id: str) -> list[dict[str, Any]]:
+    with db.read() as conn:
+        rows = conn.execute(
+            sa.select(JOBS.c.id, JOBS.c.kind, JOBS.c.status, JOBS.c.result_id, JOBS.c.error)
+            .where(JOBS.c.parent_id == job_id)
+            .order_by(JOBS.c.id)
+        ).all()
+    return [dict(r._mapping) for r in rows]
+
+
+def result_summary(db: Database, result_id: int) -> dict[str, Any]:
+    with db.read() as conn:
+        return conn.execute(
+            sa.select(RESULTS.c.summary).where(RESULTS.c.id == result_id)
+        ).scalar_one()
+
+
+def find_result(db: Database, cache_key: str) -> int | None:
+    """An existing result with this cache key, if any."""
+    with db.read() as conn:
+        return conn.execute(
+            sa.select(RESULTS.c.id)
+            .where(RESULTS.c.cache_key == cache_key)
+            .order_by(RESULTS.c.id)
+            .limit(1)
+        ).scalar()
+
+
+def cache_key(spec_sha256: str, solver_version: str, plugin_versions: dict[str, str]) -> str:
+    """Spec hash plus solver and plugin versions: equal keys may share one result."""
+    text = json.dumps([spec_sha256, solver_version, sorted(plugin_versions.items())])
+    return hashlib.sha256(text.encode()).hexdigest()

@@ -1,0 +1,317 @@
+"""Worker processes: claim a job, run its kind's handler beside a heartbeat thread, write back.
+
+Each worker is a process started with ``spawn`` (never fork: numba and threads), with one numba
+thread (``NUMBA_NUM_THREADS=1``), the kernels warmed once at start. The solve runs in the main
+thread; the kernels release the GIL and the time loop returns between chunks, so a heartbeat
+thread keeps the lease alive, writes progress, and notices a cancelled or taken-over job (its
+fenced update touches no row), which ``ctx.cancelled()`` then reports to the solver.
+
+SIGTERM: stop claiming; a running job may finish within ``BABT_STOP_GRACE_SECONDS``, after which
+the solve is told to stop and the lease is released (the job is queued again, the attempt not
+counted). ``WorkerPool`` supervises N such processes and restarts one that died.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import random
+import signal
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+import sqlalchemy.exc as sa_exc
+
+from . import kinds, queue
+from .db import Database
+from .settings import Settings
+
+log = logging.getLogger(__name__)
+T = TypeVar("T")
+
+DB_ERRORS = (sa_exc.OperationalError, sa_exc.InterfaceError, sa_exc.TimeoutError)
+SINGLE_THREAD_ENV = {
+    "NUMBA_NUM_THREADS": "1",
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+}
+
+
+def _deterministic_errors() -> tuple[type[BaseException], ...]:
+    from solver.errors import SolverError
+
+    return (kinds.PermanentFailure, SolverError)
+
+
+def _cancel_errors() -> tuple[type[BaseException], ...]:
+    from solver.errors import SolverCancelled
+
+    return (kinds.JobCancelled, SolverCancelled)
+
+
+class _RunState:
+    def __init__(self) -> None:
+        self.progress = 0.0
+        self.stage: str | None = "running"
+        self.lost = threading.Event()
+        self.done = threading.Event()
+
+
+class Worker:
+    """One worker's loop in the current process (the job runs in the calling thread)."""
+
+    def __init__(self, settings: Settings, db: Database | None = None) -> None:
+        self.settings = settings
+        self.db = db or Database(settings)
+        self.worker_id = queue.new_worker_id()
+        self.stop = threading.Event()
+        self.stop_deadline = float("inf")
+        self._last_reap = 0.0
+
+    def request_stop(self) -> None:
+        if not self.stop.is_set():
+            self.stop_deadline = time.monotonic() + self.settings.stop_grace_seconds
+            self.stop.set()
+
+    def run(self) -> None:
+        """Claim and run jobs until ``request_stop``."""
+        s = self.settings
+        backoff = s.poll_seconds
+        while not self.stop.is_set():
+            try:
+                ran = self.run_once()
+                backoff = s.poll_seconds
+            except DB_ERRORS as exc:
+                log.warning("database unavailable (%s); retrying", _first_line(exc))
+                self.stop.wait(backoff)
+                backoff = min(backoff * 2, 5.0)
+                continue
+            if not ran:
+                self.stop.wait(s.poll_seconds * random.uniform(0.5, 1.5))
+
+    def run_once(self) -> bool:
+        """Claim one job and run it to its end; False when there was nothing to claim."""
+        s = self.settings
+        now = time.monotonic()
+        if now - self._last_reap > s.lease_seconds / 2:
+            queue.reap_expired(self.db, max_attempts=s.max_attempts)
+            self._last_reap = now
+        claims = queue.claim(
+            self.db,
+            worker_id=self.worker_id,
+            kinds=kinds.names(),
+            lease_seconds=s.lease_seconds,
+            max_attempts=s.max_attempts,
+        )
+        for c in claims:
+            self.execute(c)
+        return bool(claims)
+
+    def execute(self, c: queue.Claim) -> str:
+        """Run a claimed job; returns what became of it (succeeded, failed, queued, ...)."""
+        state = _RunState()
+
+        def progress(fraction: float, stage: str) -> None:
+            state.progress, state.stage = fraction, stage
+
+        def cancelled() -> bool:
+            return state.lost.is_set() or (
+                self.stop.is_set() and time.monotonic() > self.stop_deadline
+            )
+
+        ctx = kinds.JobContext(
+            job_id=c.job_id,
+            tenant_id=c.tenant_id,
+            kind=c.kind,
+            payload=c.payload,
+            step=c.step,
+            attempts=c.attempts,
+            db=self.db,
+            settings=self.settings,
+            progress=progress,
+            cancelled=cancelled,
+        )
+        beat = threading.Thread(target=self._heartbeat, args=(c, state), daemon=True)
+        beat.start()
+        t0 = time.perf_counter()
+        try:
+            return self._run_handler(c, ctx, state, t0)
+        finally:
+            state.done.set()
+            beat.join()
+
+    def _run_handler(
+        self, c: queue.Claim, ctx: kinds.JobContext, state: _RunState, t0: float
+    ) -> str:
+        try:
+            outcome = kinds.get(c.kind).handler(ctx)
+        except _cancel_errors():
+            if state.lost.is_set():
+                return "lost"
+            self._write(lambda: queue.release(self.db, c))
+            return "released"
+        except _deterministic_errors() as exc:
+            error = {
+                "type": "solver_error",
+                "reason": getattr(exc, "reason", type(exc).__name__),
+                "message": str(exc),
+            }
+            return "failed" if self._write(lambda: queue.fail(self.db, c, error=error)) else "lost"
+        except Exception as exc:  # transient or unknown: retried up to max_attempts
+            log.exception("job %s attempt %d raised", c.job_id, c.attempts)
+            error = {"type": "error", "reason": type(exc).__name__, "message": str(exc)[:2000]}
+            status = self._write(
+                lambda: queue.retry_or_fail(
+                    self.db, c, error=error, max_attempts=self.settings.max_attempts
+                )
+            )
+            return status or "lost"
+        if isinstance(outcome, kinds.Succeeded):
+            if not outcome.wall_s:
+                outcome.wall_s = time.perf_counter() - t0
+            ok = self._write(lambda: queue.complete(self.db, c, outcome))
+            return "succeeded" if ok else "lost"
+        if isinstance(outcome, kinds.Reused):
+            ok = self._write(lambda: queue.link_result(self.db, c, outcome.result_id))
+            return "succeeded" if ok else "lost"
+        ok = self._write(
+            lambda: queue.spawn(
+                self.db, c, outcome.children, next_step=outcome.next_step, stage=outcome.stage
+            )
+        )
+        return "waiting" if ok else "lost"
+
+    def _heartbeat(self, c: queue.Claim, state: _RunState) -> None:
+        s = self.settings
+        while not state.done.wait(s.heartbeat_seconds):
+            try:
+                ours = queue.heartbeat(
+                    self.db,
+                    c,
+                    lease_seconds=s.lease_seconds,
+                    progress=state.progress,
+                    stage=state.stage,
+                )
+            except DB_ERRORS as exc:
+                log.warning("heartbeat of %s failed (%s)", c.job_id, _first_line(exc))
+                continue
+            if not ours:
+                log.info("job %s is no longer ours (cancelled or taken over)", c.job_id)
+                state.lost.set()
+                return
+
+    def _write(self, fn: Callable[[], T]) -> T | None:
+        """Run a final write, retrying through a database outage for up to two leases."""
+        deadline = time.monotonic() + max(2 * self.settings.lease_seconds, 5.0)
+        while True:
+            try:
+                return fn()
+            except DB_ERRORS as exc:
+                if time.monotonic() > deadline:
+                    log.error("giving up a write after an outage: %s", _first_line(exc))
+                    return None
+                time.sleep(0.5)
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc)
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def process_main(settings_data: dict[str, Any], index: int) -> None:
+    """Entry point of one spawned worker process."""
+    os.environ.update(SINGLE_THREAD_ENV)
+    logging.basicConfig(
+        level=os.environ.get("BABT_LOG_LEVEL", "INFO"),
+        format=f"%(asctime)s worker-{index} %(levelname)s %(name)s: %(message)s",
+    )
+    settings = Settings.model_validate(settings_data)
+    worker = Worker(settings)
+    signal.signal(signal.SIGTERM, lambda *_: worker.request_stop())
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the supervisor turns Ctrl-C into SIGTERM
+    names = kinds.load(settings.kind_modules)
+    if settings.warm_up:
+        warm_up()
+    log.info("worker %s ready for kinds %s", worker.worker_id, ", ".join(names))
+    worker.run()
+    worker.db.dispose()
+    log.info("worker %s stopped", worker.worker_id)
+
+
+def warm_up() -> None:
+    """Compile or load the solver's numba kernels once, before the first claim."""
+    t0 = time.perf_counter()
+    try:
+        import solver
+
+        solver.warm_up()
+    except ImportError as exc:
+        log.warning("solver warm-up skipped: %s", exc)
+        return
+    log.info("solver warmed up in %.1f s", time.perf_counter() - t0)
+
+
+class WorkerPool:
+    """N spawned worker processes; a process that dies is started again."""
+
+    def __init__(self, settings: Settings, concurrency: int) -> None:
+        self.settings = settings
+        self.concurrency = concurrency
+        self._ctx = mp.get_context("spawn")
+        self._procs: list[Any] = [None] * concurrency
+        self._restarts = [0] * concurrency
+        self._stopping = threading.Event()
+
+    def start(self) -> None:
+        os.environ.update(SINGLE_THREAD_ENV)  # inherited: set before numba is ever imported
+        for i in range(self.concurrency):
+            self._start(i)
+
+    def _start(self, i: int) -> None:
+        p = self._ctx.Process(
+            target=process_main,
+            args=(self.settings.model_dump(), i),
+            name=f"babt-worker-{i}",
+        )
+        p.start()
+        self._procs[i] = p
+
+    @property
+    def pids(self) -> list[int]:
+        return [p.pid for p in self._procs if p is not None and p.is_alive()]
+
+    def supervise(self, stop: threading.Event, *, interval_s: float = 1.0) -> None:
+        """Restart dead processes (with back-off) and touch the alive file until ``stop``."""
+        next_try = [0.0] * self.concurrency
+        while not stop.wait(interval_s):
+            if self._stopping.is_set():
+                return
+            now = time.monotonic()
+            for i, p in enumerate(self._procs):
+                if p is not None and not p.is_alive() and now >= next_try[i]:
+                    log.warning("worker %d exited with %s; starting it again", i, p.exitcode)
+                    self._restarts[i] += 1
+                    next_try[i] = now + min(2.0 ** min(self._restarts[i], 5), 30.0)
+                    self._start(i)
+            if self.settings.worker_alive_file and self.pids:
+                Path(self.settings.worker_alive_file).touch()
+
+    def stop(self) -> None:
+        """SIGTERM every process, wait for the grace period, then kill what is left."""
+        self._stopping.set()
+        for p in self._procs:
+            if p is not None and p.is_alive():
+                os.kill(p.pid, signal.SIGTERM)
+        deadline = time.monotonic() + self.settings.stop_grace_seconds + 10.0
+        for p in self._procs:
+            if p is not None:
+                p.join(max(deadline - time.monotonic(), 0.1))
+                if p.is_alive():
+                    log.error("worker %s did not stop; killing it", p.pid)
+                    p.kill()
+                    p.join(5)

@@ -1,0 +1,201 @@
+"""The solver's commands of the ``babt`` command line: run, effects, paper, compare.
+
+Results go to stdout as JSON; tables for people go to stderr. Bad input: one line on stderr
+naming the field, exit status 2. A solver failure: one line on stderr, exit status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from .errors import SolverError, SpecError
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that exits with status 2 and a one-line message (its own default too)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        print(f"babt {self.prog.split()[-1]}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def parse_effect_option(text: str) -> tuple[str, dict[str, float]]:
+    """``NAME:k=v,k2=v2`` (or ``NAME``) as (name, params); SpecError naming the option."""
+    name, _, rest = text.partition(":")
+    if not name:
+        raise SpecError("--effect", f"'{text}' has no effect name")
+    params: dict[str, float] = {}
+    for item in filter(None, rest.split(",")):
+        key, eq, val = item.partition("=")
+        if not eq:
+            raise SpecError("--effect", f"'{item}' is not k=v")
+        try:
+            params[key.strip()] = float(val)
+        except ValueError:
+            raise SpecError("--effect", f"'{item}': {val!r} is not a number") from None
+    return name.strip(), params
+
+
+def load_spec_file(path: str) -> Any:
+    from .spec import parse_spec
+
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise SpecError(path, f"cannot read: {exc.strerror}") from None
+    return parse_spec(text)
+
+
+def _fail(prefix: str, exc: Exception, status: int) -> int:
+    print(f"{prefix}: {exc}".replace("\n", " "), file=sys.stderr)
+    return status
+
+
+def run_command(argv: list[str]) -> int:
+    """``babt run SPEC.json [--effect NAME:k=v,...] [--histories OUT.csv] [--out RESULT.json]``."""
+    from . import simulate
+    from .spec import with_effects
+
+    p = _Parser(prog="babt run", description="Solve a job spec in process and print the result")
+    p.add_argument("spec")
+    p.add_argument("--effect", action="append", default=[], metavar="NAME:k=v,...")
+    p.add_argument("--histories", metavar="OUT.csv")
+    p.add_argument("--out", metavar="RESULT.json")
+    args = p.parse_args(argv)
+    try:
+        spec = load_spec_file(args.spec)
+        if args.effect:
+            spec = with_effects(spec, [parse_effect_option(e) for e in args.effect])
+    except SpecError as exc:
+        return _fail("babt run", exc, 2)
+    try:
+        result = simulate(spec)
+    except SolverError as exc:
+        return _fail("babt run: solver failed", exc, 1)
+    text = json.dumps(result.to_json(), indent=2, allow_nan=False)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    if args.histories:
+        write_histories(result, args.histories, sequence=spec.shots is not None)
+    if "group" in result.summary:
+        print(format_group_table(result.summary["group"]), file=sys.stderr)
+    print(text)
+    return 0
+
+
+def write_histories(result: Any, path: str, *, sequence: bool) -> list[Path]:
+    """The measurement CSV of FORMATS.md; for a sequence OUT.shot1.csv ... OUT.shotN.csv."""
+    from .validation.io_csv import write_histories_csv
+
+    target = Path(path)
+    if not sequence:
+        write_histories_csv(result.histories[0], target)
+        return [target]
+    stem, suffix = target.stem, target.suffix or ".csv"
+    out = []
+    for k, hist in enumerate(result.histories, start=1):
+        p = target.with_name(f"{stem}.shot{k}{suffix}")
+        write_histories_csv(hist, p)
+        out.append(p)
+    return out
+
+
+def format_group_table(group: dict[str, Any]) -> str:
+    """The paper's Table 2 layout: right-lung first and maximum peak pressure per shot."""
+    firsts = group["right_lung_first_peak_pa"]
+    maxima = group["right_lung_max_pa"]
+    lines = ["shot  right-lung first peak (kPa)  right-lung max (kPa)"]
+    for k, (a, b) in enumerate(zip(firsts, maxima, strict=True), start=1):
+        lines.append(f"{k:>4}  {_kpa(a):>27}  {_kpa(b):>20}")
+    lines.append(f"mean  {_kpa(group['first_peak_mean_pa']):>27}  {_kpa(group['max_mean_pa']):>20}")
+    lines.append(
+        f"var   {_kpa2(group['first_peak_var_pa2']):>27}  {_kpa2(group['max_var_pa2']):>20}"
+        "   (kPa^2)"
+    )
+    return "\n".join(lines)
+
+
+def _kpa(v: float | None) -> str:
+    return "-" if v is None else f"{v / 1e3:.2f}"
+
+
+def _kpa2(v: float | None) -> str:
+    return "-" if v is None else f"{v / 1e6:.2f}"
+
+
+def effects_command(argv: list[str]) -> int:
+    """``babt effects``: the effect catalog as JSON."""
+    from .effects import catalog
+
+    _Parser(prog="babt effects", description="Print the effect catalog").parse_args(argv)
+    out = [
+        {
+            "name": e.name,
+            "summary": e.summary,
+            "mechanism": e.mechanism,
+            "params": [
+                {"name": p.name, "unit": p.unit, "default": p.default, "min": p.min, "max": p.max}
+                for p in e.params
+            ],
+            "channels": list(e.channels),
+            "version": e.version,
+        }
+        for e in catalog().values()
+    ]
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+def paper_command(argv: list[str]) -> int:
+    """``babt paper``: the model against the paper's numbers for its three set-ups."""
+    from .paper import paper_table, format_paper_table
+
+    _Parser(prog="babt paper", description="Model against the paper, side by side").parse_args(
+        argv
+    )
+    try:
+        rows = paper_table()
+    except SolverError as exc:
+        return _fail("babt paper: solver failed", exc, 1)
+    print(format_paper_table(rows), file=sys.stderr)
+    print(json.dumps(rows, indent=2, allow_nan=False))
+    return 0
+
+
+def compare_command(argv: list[str]) -> int:
+    """``babt compare SPEC.json MEASUREMENT [--mapping MAP.json] [--diagnose] [--out R.json]``."""
+    from . import simulate
+    from .validation import compare, read_measurement
+    from .validation.errors import MeasurementError
+
+    p = _Parser(prog="babt compare", description="Compare a model run with a measurement")
+    p.add_argument("spec")
+    p.add_argument("measurement")
+    p.add_argument("--mapping", metavar="MAP.json")
+    p.add_argument("--diagnose", action="store_true")
+    p.add_argument("--out", metavar="REPORT.json")
+    args = p.parse_args(argv)
+    try:
+        spec = load_spec_file(args.spec)
+        mapping = json.loads(Path(args.mapping).read_text()) if args.mapping else None
+        measurement = read_measurement(args.measurement, mapping=mapping)
+    except (SpecError, MeasurementError, OSError, ValueError) as exc:
+        return _fail("babt compare", exc, 2)
+    if args.diagnose:
+        return _fail("babt compare", NotImplementedError("--diagnose arrives with issue 6"), 2)
+    try:
+        result = simulate(spec)
+        report = compare(result.histories[0], measurement)
+    except SolverError as exc:
+        return _fail("babt compare: solver failed", exc, 1)
+    except MeasurementError as exc:
+        return _fail("babt compare", exc, 2)
+    text = json.dumps(report, indent=2, allow_nan=False)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    print(text)
+    return 0

@@ -1,0 +1,302 @@
+"""``simulate``: build one shot's arrays, run the chunked explicit loop, guard it, summarise.
+
+The time loop itself is ``kernels.timeloop.advance``; this module owns what happens between
+chunks (progress, cancellation, the energy-balance guard) and turns the probe table into the
+channels of RESULT.md.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from . import presets
+from .assembly import (
+    HOURGLASS_COEFFICIENT,
+    ShotModel,
+    build_laminate,
+    build_projectile,
+    build_tissue,
+    contact_arrays,
+)
+from .errors import SolverCancelled, SolverError
+from .kernels import ledger as lg
+from .kernels import timeloop as tl
+from .kernels.penetration import PS_FORCE, PS_PHASE, PS_WORK
+from .kernels.tissue_materials import N_HIST
+from .result import Histories, Result
+from .sensors import block_probes, plate_probes, thorax_probes
+from .spec import JobSpec, expand, spec_sha256
+from .tissue_mesh import new_tissue_state
+
+CHUNK_STEPS = 1000
+ENERGY_GUARD_PCT = 5.0  # a run whose ledger is off by more than this stops [A]
+STEP_BUDGET = 2_000_000  # steps per shot before the run is stopped as runaway
+DT_COLLAPSE_FACTOR = 1.0e-3  # a step below this fraction of the first stops the run
+STAGE_NAMES = ((8e-6, "stage I"), (31e-6, "stage II"), (72e-6, "stage III"), (math.inf, "stage IV"))
+TWO_PI = 2.0 * math.pi
+
+SETUPS = {"am50_right_anterior": "thorax", "free_standing_frame": "free_standing", "filling_block": "filling_block"}
+
+
+def _setup_of(site_preset: str, site: dict[str, Any]) -> str:
+    if site.get("body") is None:
+        return "free_standing"
+    return SETUPS.get(site_preset, "thorax" if "muscle" in site.get("tissues", {}) else "filling_block")
+
+
+def build_shot(expanded: dict[str, Any], shot: dict[str, Any]) -> ShotModel:
+    """All arrays of one shot of an expanded spec (the first shot uses the projectile block)."""
+    solver = expanded["solver"]
+    scale = solver["mesh_scale"]
+    site_name = expanded["impact_site"]["preset"]
+    site = presets.load("impact_sites", site_name)
+    setup = _setup_of(site_name, site)
+    proj, proj_params, m_p = build_projectile(expanded, shot["velocity_m_s"], shot["obliquity_deg"])
+    plate, pfix, h = build_laminate(expanded, scale, clamped=site.get("edge") == "clamped")
+    standoff = expanded["armor"]["standoff_mm"] * 1e-3
+    px0 = plate.X0.copy()
+    px0[:, 1] -= 0.5 * h + standoff  # back face at z = -standoff, body surface at z = 0
+    probes = plate_probes()
+    geom = None
+    if site.get("body") is not None:
+        geom, tx0, conn, names, table, mat, elem_tissue, tmass, tfix = build_tissue(site, expanded, scale)
+        surf, kc, cc, gap0, dt_c = contact_arrays(tx0, conn, mat, table, tmass, 0.0)
+        probes += thorax_probes(geom, tx0, conn) if setup == "thorax" else block_probes(tx0)
+        has_tissue = True
+    else:
+        tx0 = np.zeros((4, 2))
+        tx0[1:3, 0] = 1.0
+        tx0[2:, 1] = 1.0
+        conn = np.array([[0, 1, 2, 3]], dtype=np.int64)
+        names, table = ["none"], np.zeros((1, 28))
+        mat = elem_tissue = np.zeros(1, dtype=np.int64)
+        tmass = np.ones(4)
+        tfix = np.ones((4, 2))
+        surf = np.zeros(0, dtype=np.int64)
+        kc = cc = gap0 = np.zeros(0)
+        dt_c = 1e30
+        has_tissue = False
+    return ShotModel(
+        setup=setup,
+        proj=proj,
+        proj_params=proj_params,
+        projectile_mass_kg=m_p,
+        plate=plate,
+        px=px0.copy(),
+        px0=px0,
+        pfix=pfix,
+        half_thickness=0.5 * h,
+        has_tissue=has_tissue,
+        tx0=tx0,
+        tconn=conn,
+        tmat=np.asarray(mat, dtype=np.int64),
+        tmat_table=np.ascontiguousarray(table),
+        tm=tmass,
+        tfix=tfix,
+        tissue_names=names,
+        elem_tissue=elem_tissue,
+        surf=surf,
+        kc=kc,
+        cc=cc,
+        gap0=gap0,
+        dt_contact=dt_c,
+        probes=[tl_probe for tl_probe in probes],
+        source=np.zeros((0, tl.N_SRC)),
+        geometry=geom,
+        d0_mm=expanded["impact_site"]["muscle_d0_mm"] if setup == "thorax" else None,
+    )
+
+
+def run_shot(
+    model: ShotModel,
+    solver: dict[str, Any],
+    *,
+    progress: Callable[[float, str], None] | None = None,
+    cancelled: Callable[[], bool] | None = None,
+    progress_span: tuple[float, float] = (0.0, 1.0),
+) -> dict[str, Any]:
+    """Run one shot to ``t_end``; returns the raw probe table, ledger history and counters."""
+    t_end = solver["t_end_us"] * 1e-6
+    out_dt = solver["output_interval_us"] * 1e-6
+    n_out = int(math.floor(t_end / out_dt + 1e-9)) + 1
+    plate = model.plate
+    n_p = plate.n_nodes
+    pv = np.zeros((n_p, 2))
+    pvpsi = np.zeros(n_p)
+    ppsi = np.zeros(n_p)
+    pf = np.zeros((n_p, 2))
+    pfc = np.zeros((n_p, 2))
+    pm_psi = np.zeros(n_p)
+    pseg = plate.seg_state.copy()
+    pseg_out = np.zeros((n_p - 1, 12))
+    tx = model.tx0.copy()
+    tv = np.zeros_like(tx)
+    tf = np.zeros_like(tx)
+    st = new_tissue_state(model.tx0, model.tconn) if model.has_tissue else {
+        "stress": np.zeros((1, 4)), "hist": np.zeros((1, N_HIST)), "hg": np.zeros((1, 2)),
+        "elem_pressure": np.zeros(1), "elem_vm": np.zeros(1), "status": np.zeros(2, dtype=np.int64),
+    }  # fmt: skip
+    ledger = np.zeros(lg.N_SLOTS)
+    probe_kind = np.array([p[1] for p in model.probes], dtype=np.int64)
+    probe_index = np.array([p[2] for p in model.probes], dtype=np.int64)
+    ledger_probe0 = len(model.probes)
+    # energy histories ride along as extra probes
+    probe_kind = np.concatenate([probe_kind, np.full(lg.N_SLOTS, tl.PR_LEDGER, dtype=np.int64), [tl.PR_TIME_STEP]])
+    probe_index = np.concatenate([probe_index, np.arange(lg.N_SLOTS, dtype=np.int64), [0]])
+    n_pr = probe_kind.shape[0]
+    out = np.zeros((n_out, n_pr))
+    ch_prev = np.zeros(n_pr)
+    ch_now = np.zeros(n_pr)
+    out_next = np.zeros(1, dtype=np.int64)
+    clock = tl.new_clock(t_end, solver["tssfac"])
+    q1, q2 = solver["q1"], solver["q2"]
+    args_state = (
+        model.proj, model.proj_params, plate.r0, model.px, model.px0, ppsi, pv, pvpsi,
+        plate.mass, plate.mass_psi, model.pfix, pseg, plate.params, pf, pfc, pm_psi, pseg_out,
+        model.half_thickness, model.has_tissue, tx, model.tx0, tv, model.tm, model.tfix,
+        model.tconn, model.tmat, model.tmat_table, st["stress"], st["hist"], st["hg"], tf,
+        st["elem_pressure"], st["elem_vm"], st["status"], model.surf, model.kc, model.cc,
+        model.gap0, q1, q2, HOURGLASS_COEFFICIENT, ledger, model.source, probe_kind,
+        probe_index, ch_prev, ch_now, out, out_dt, out_next, model.dt_contact,
+    )  # fmt: skip
+    # initial force evaluation (dt = 0: no state change) gives the first stable step
+    clock[tl.CL_DT_RAW] = tl.evaluate_forces(
+        0.0, model.proj, model.proj_params, plate.r0, model.px, ppsi, pv, pvpsi, plate.mass,
+        pseg, plate.params, pf, pfc, pm_psi, pseg_out, model.half_thickness, model.has_tissue, tx,
+        tv, model.tconn, model.tmat, model.tmat_table, st["stress"], st["hist"], st["hg"], tf,
+        st["elem_pressure"], st["elem_vm"], st["status"], model.surf, model.kc, model.cc,
+        model.gap0, q1, q2, HOURGLASS_COEFFICIENT, ledger, model.source, 0.0, model.dt_contact,
+    )  # fmt: skip
+    dt_first = clock[tl.CL_DT_RAW] * solver["tssfac"]
+    e0 = 0.5 * model.projectile_mass_kg * model.proj[0] ** 2 / TWO_PI
+    ledger[lg.KINETIC] = e0
+    for k in range(n_pr):
+        ch_now[k] = tl._probe(
+            probe_kind[k], probe_index[k], model.px, model.px0, pv, tx, model.tx0, tv,
+            st["elem_pressure"], st["elem_vm"], model.proj, ledger, clock,
+        )  # fmt: skip
+    lo, hi = progress_span
+    while True:
+        code = tl.advance(CHUNK_STEPS, clock, *args_state)
+        t = clock[tl.CL_T]
+        if code == tl.RUN_TISSUE_FAILED:
+            what = {1: "inverted_element", 2: "nonfinite"}.get(int(st["status"][0]), "tissue_failed")
+            e = int(st["status"][1])
+            tissue = model.tissue_names[int(model.elem_tissue[e])] if 0 <= e < len(model.elem_tissue) else "?"
+            raise SolverError(what, f"tissue element {e} ({tissue}) failed", t_us=t * 1e6)
+        if code == tl.RUN_NONFINITE:
+            raise SolverError("nonfinite", "NaN or Inf in the laminate or projectile state", t_us=t * 1e6)
+        dt_stable = clock[tl.CL_DT_RAW] * solver["tssfac"]
+        if dt_stable < DT_COLLAPSE_FACTOR * dt_first:
+            raise SolverError(
+                "time_step_collapse",
+                f"stable step fell to {dt_stable:.3e} s from {dt_first:.3e} s",
+                t_us=t * 1e6,
+            )
+        if clock[tl.CL_STEPS] > STEP_BUDGET:
+            raise SolverError("step_budget", f"more than {STEP_BUDGET} steps", t_us=t * 1e6)
+        err = balance_error_pct(ledger, e0)
+        if not math.isfinite(err) or err > ENERGY_GUARD_PCT:
+            raise SolverError("energy_balance", f"energy ledger off by {err:.2f} %", t_us=t * 1e6)
+        if progress is not None:
+            progress(lo + (hi - lo) * min(1.0, t / t_end), stage_name(t))
+        if code == tl.RUN_FINISHED:
+            break
+        if cancelled is not None and cancelled():
+            raise SolverCancelled(f"cancelled at t = {t * 1e6:.1f} us")
+    return {
+        "out": out,
+        "names": [p[0] for p in model.probes],
+        "ledger_cols": slice(ledger_probe0, ledger_probe0 + lg.N_SLOTS),
+        "dt_col": n_pr - 1,
+        "ledger": ledger.copy(),
+        "e0": e0,
+        "steps": int(clock[tl.CL_STEPS]),
+        "dt_min_s": float(clock[tl.CL_DT_MIN]),
+        "dt_first_s": float(dt_first),
+        "plate_state": pseg,
+        "projectile": model.proj.copy(),
+        "phase": float(model.proj[PS_PHASE]),
+        "work_on_target_j": float(model.proj[PS_WORK]),
+        "last_force_n": float(model.proj[PS_FORCE]),
+    }
+
+
+def balance_error_pct(ledger: np.ndarray, e0: float) -> float:
+    """100 |E_total - E_0 - W_ext| / E_0, with E_total the sum of the ledger's slots."""
+    total = (
+        ledger[lg.KINETIC] + ledger[lg.INTERNAL] + ledger[lg.VISCOUS] + ledger[lg.HOURGLASS]
+        + ledger[lg.CONTACT] + ledger[lg.ERODED] + ledger[lg.DRAWIN_FRICTION]
+    )  # fmt: skip
+    return 100.0 * abs(total - e0 - ledger[lg.EXTERNAL]) / max(e0, 1e-30)
+
+
+def stage_name(t: float) -> str:
+    for end, name in STAGE_NAMES:
+        if t < end:
+            return name
+    return STAGE_NAMES[-1][1]
+
+
+def simulate(
+    spec: JobSpec,
+    *,
+    progress: Callable[[float, str], None] | None = None,
+    cancelled: Callable[[], bool] | None = None,
+) -> Result:
+    """Run every shot of the spec; see ``solver.simulate``."""
+    from . import solver_version
+    from .report import element_cycles, shot_histories, shot_summary
+
+    wall0 = time.perf_counter()
+    expanded = expand(spec)
+    if expanded.get("shots"):
+        raise SolverError("not_supported", "shot sequences arrive with issue 7")
+    if expanded["effects"]:
+        raise SolverError("not_supported", "effects arrive with issue 6")
+    shot = {
+        "velocity_m_s": expanded["projectile"]["velocity_m_s"],
+        "obliquity_deg": expanded["projectile"]["obliquity_deg"],
+    }
+    model = build_shot(expanded, shot)
+    raw = run_shot(model, expanded["solver"], progress=progress, cancelled=cancelled)
+    out_dt = expanded["solver"]["output_interval_us"] * 1e-6
+    hist = shot_histories(model, raw, out_dt)
+    summary = shot_summary(model, raw, hist, expanded["impact_site"]["preset"])
+    summary["provenance"] = {
+        "solver_version": solver_version(),
+        "spec_sha256": spec_sha256(spec),
+        "effects": expanded["effects"],
+        "element_cycles": element_cycles(model, raw["steps"]),
+        "steps": raw["steps"],
+        "dt_min_us": raw["dt_min_s"] * 1e6,
+        "tissue_elements": model.n_elements,
+        "laminate_segments": model.plate.n_nodes - 1,
+        "fidelity": "2d_axisymmetric" if model.has_tissue else "laminate_only",
+        "wall_s": time.perf_counter() - wall0,
+    }
+    for channel, values in hist.channels.items():
+        if not np.all(np.isfinite(values)):
+            raise SolverError("nonfinite", f"channel {channel} holds NaN or Inf")
+    return Result(summary=summary, histories=[hist])
+
+
+def warm_up() -> None:
+    """Compile or load every kernel: a short thorax run on a coarse mesh."""
+    from .spec import parse_spec
+
+    spec = parse_spec(
+        {
+            "projectile": {"velocity_m_s": 400.0},
+            "impact_site": {"preset": "am50_right_anterior"},
+            "solver": {"t_end_us": 100.0, "output_interval_us": 10.0, "mesh_scale": 4.0},
+        }
+    )
+    expanded = expand(spec)
+    shot = {"velocity_m_s": 400.0, "obliquity_deg": 0.0}
+    run_shot(build_shot(expanded, shot), expanded["solver"])

@@ -1,0 +1,121 @@
+"""The paper's fitted forms, fitted to our histories (RESULT.md ``/fits``; PHYSICS.md section 4).
+
+Gui, Zhu et al., CMES 148(1) 2026, Tables 7-8: stage III displacement ``y = a + b t + c exp(d t)``
+for every ``*.disp`` channel; stage IV stress
+``s = A (t/tr)^p / (1 + (t/tr)^p) exp(-t/td) + C (1 - exp(-t/tc))`` for every ``*.stress``
+channel (the paper's exact stress formula is not in the text we have; this is our reading).
+t is in us from the window's start, y in mm, s in MPa. The paper does not state its units, so
+only signs and orderings of its coefficients can be compared with ours.
+
+Each fit uses ``scipy.optimize.curve_fit`` from a starting point found by a grid search with the
+linear coefficients solved by least squares; standard errors are sqrt(diag(covariance)), the
+covariance scaled by the residual variance. A fit that fails reports ``converged: false`` and
+never raises.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from scipy.optimize import OptimizeWarning, curve_fit
+
+from .fit_forms import (
+    DISPLACEMENT_FORM,
+    DISPLACEMENT_UNITS,
+    FIT_ERRORS,
+    coefficients,
+    displacement_form,
+    empty_report,
+    goodness,
+    stress_form,
+    unfittable_reason,
+)
+from .fit_stress import fit_stress
+from .stages import window_mask
+
+__all__ = ["displacement_form", "fit_channels", "fit_displacement", "fit_stress", "stress_form"]
+
+
+def fit_displacement(t_us: np.ndarray, y_mm: np.ndarray) -> dict[str, Any]:
+    """Fit ``y = a + b t + c exp(d t)`` (t in us from the window start, y in mm).
+
+    Internally c exp(d t) = k exp(d (t - t_ref)), with t_ref the window's last sample for d > 0
+    and its first for d < 0, so the basis stays O(1) however large d t gets; c and its standard
+    error follow by the delta method. Start: grid over d T in +-[0.1, 60] (T the window length),
+    (a, b, k) by linear least squares; then Levenberg-Marquardt on all four.
+    """
+    names = ("a", "b", "c", "d")
+    t = np.asarray(t_us, dtype=float)
+    y = np.asarray(y_mm, dtype=float)
+    out = empty_report(DISPLACEMENT_FORM, "mm", names, DISPLACEMENT_UNITS, int(t.size))
+    reason = unfittable_reason(t, y, len(names))
+    if reason:
+        out["message"] = reason
+        return out
+    span = max(float(t[-1] - t[0]), 1e-12)
+    best: tuple[float, float, np.ndarray] | None = None
+    for g in np.concatenate((-np.geomspace(60.0, 0.1, 30), np.geomspace(0.1, 60.0, 30))):
+        d = g / span
+        basis = np.column_stack((np.ones_like(t), t, np.exp(d * (t - (t[-1] if d > 0 else t[0])))))
+        coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+        ssr = float(np.sum((basis @ coef - y) ** 2))
+        if best is None or ssr < best[0]:
+            best = (ssr, d, coef)
+    assert best is not None
+    _, d0, (a0, b0, k0) = best
+    t_ref = float(t[-1] if d0 > 0 else t[0])
+
+    def model(tt: np.ndarray, a: float, b: float, k: float, d: float) -> np.ndarray:
+        return a + b * tt + k * np.exp(d * (tt - t_ref))
+
+    try:
+        with warnings.catch_warnings(), np.errstate(over="ignore", invalid="ignore"):
+            warnings.simplefilter("ignore", OptimizeWarning)
+            popt, pcov = curve_fit(model, t, y, p0=[a0, b0, k0, d0], maxfev=20000)
+    except FIT_ERRORS as exc:
+        out["message"] = f"curve_fit failed: {exc}"
+        return out
+    a, b, k, d = popt
+    with np.errstate(over="ignore", invalid="ignore"):
+        scale = np.exp(-d * t_ref)
+        c = k * scale
+        y_fit = model(t, *popt)
+    values = np.array([a, b, c, d])
+    if not np.all(np.isfinite(values)) or not np.all(np.isfinite(y_fit)):
+        out["message"] = "curve_fit ended at a non-finite point"
+        return out
+    cov = None
+    if np.all(np.isfinite(pcov)):
+        jac = np.eye(4)
+        jac[2, 2] = scale
+        jac[2, 3] = -t_ref * c
+        cov = jac @ pcov @ jac.T
+    out["coefficients"] = coefficients(names, DISPLACEMENT_UNITS, values, cov)
+    out["r_squared"], out["rmse"] = goodness(y, y_fit)
+    out["converged"] = True
+    out["message"] = "ok" if cov is not None else "ok; covariance not estimable"
+    return out
+
+
+def fit_channels(
+    t_us: np.ndarray, channels: dict[str, np.ndarray], windows_us: dict[str, tuple[float, float]]
+) -> dict[str, dict[str, Any]]:
+    """RESULT.md ``/fits``: stage III displacement fits of the ``*.disp`` channels (m -> mm) and
+    stage IV stress fits of the ``*.stress`` channels (Pa -> MPa), each with its window."""
+    out: dict[str, dict[str, Any]] = {}
+    fit: Callable[[np.ndarray, np.ndarray], dict[str, Any]]
+    for name, values in channels.items():
+        if name.endswith(".disp"):
+            stage, scale, fit = "III", 1e3, fit_displacement
+        elif name.endswith(".stress"):
+            stage, scale, fit = "IV", 1e-6, fit_stress
+        else:
+            continue
+        window = windows_us[stage]
+        mask = window_mask(t_us, window)
+        result = fit(t_us[mask] - window[0], scale * np.asarray(values, dtype=float)[mask])
+        out[name] = {"stage": stage, "window_us": [window[0], window[1]], **result}
+    return out

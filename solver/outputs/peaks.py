@@ -1,0 +1,100 @@
+"""Peaks of a history: maximum, minimum, and the first peak.
+
+The first peak (RESULT.md ``/peaks``) is the first local maximum whose value exceeds 10 % of the
+channel's maximum: the paper's Table 2 "first peak" of the right-lung pressure (Gui, Zhu et al.,
+CMES 148(1) 2026). A plateau counts as one maximum, at its first sample. When no interior local
+maximum passes the threshold (a curve that rises to the end, or falls from the start) the first
+peak is the global maximum. A channel whose maximum is not positive has no first peak (None).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .json_safe import finite_or_none
+
+FIRST_PEAK_FRACTION = 0.10
+
+
+def local_maxima(y: np.ndarray) -> np.ndarray:
+    """Indices of the interior local maxima of ``y`` (a plateau counts once, at its start)."""
+    y = np.asarray(y, dtype=float)
+    if y.size < 3:
+        return np.zeros(0, dtype=np.int64)
+    keep = np.concatenate(([True], np.diff(y) != 0.0))
+    idx = np.flatnonzero(keep)
+    yc = y[idx]
+    if yc.size < 3:
+        return np.zeros(0, dtype=np.int64)
+    inner = (yc[1:-1] > yc[:-2]) & (yc[1:-1] > yc[2:])
+    return idx[1:-1][inner]
+
+
+def first_peak_index(y: np.ndarray, fraction: float = FIRST_PEAK_FRACTION) -> int | None:
+    """Index of the first local maximum above ``fraction`` x max(y); see the module docstring."""
+    y = np.asarray(y, dtype=float)
+    if y.size == 0 or not np.all(np.isfinite(y)):
+        return None
+    y_max = float(np.max(y))
+    if not y_max > 0.0:
+        return None
+    candidates = local_maxima(y)
+    above = candidates[y[candidates] > fraction * y_max]
+    if above.size:
+        return int(above[0])
+    return int(np.argmax(y))
+
+
+def onset_index(y: np.ndarray, fraction: float = FIRST_PEAK_FRACTION) -> int | None:
+    """Index of the first sample above ``fraction`` x max(y) (arrival of the signal), or None."""
+    y = np.asarray(y, dtype=float)
+    if y.size == 0 or not np.all(np.isfinite(y)):
+        return None
+    y_max = float(np.max(y))
+    if not y_max > 0.0:
+        return None
+    return int(np.flatnonzero(y > fraction * y_max)[0])
+
+
+def channel_peaks(t_us: np.ndarray, y: np.ndarray, unit: str) -> dict[str, Any]:
+    """RESULT.md ``/peaks/<channel>``: max, min, first peak and their times (us), in ``unit``.
+
+    Also ``t_onset_us``: the first time the channel exceeds 10 % of its maximum (an addition to
+    RESULT.md, used for the order in which the load reaches the organs).
+    """
+    y = np.asarray(y, dtype=float)
+    out: dict[str, Any] = {
+        "max": None,
+        "t_max_us": None,
+        "min": None,
+        "t_min_us": None,
+        "first_peak": None,
+        "t_first_peak_us": None,
+        "t_onset_us": None,
+        "unit": unit,
+    }
+    if y.size == 0 or not np.all(np.isfinite(y)):
+        return out
+    i_max = int(np.argmax(y))
+    i_min = int(np.argmin(y))
+    out.update(
+        max=finite_or_none(y[i_max]),
+        t_max_us=finite_or_none(t_us[i_max]),
+        min=finite_or_none(y[i_min]),
+        t_min_us=finite_or_none(t_us[i_min]),
+    )
+    i_first = first_peak_index(y)
+    if i_first is not None:
+        out["first_peak"] = finite_or_none(y[i_first])
+        out["t_first_peak_us"] = finite_or_none(t_us[i_first])
+    i_on = onset_index(y)
+    if i_on is not None:
+        out["t_onset_us"] = finite_or_none(t_us[i_on])
+    return out
+
+
+def all_peaks(t_us: np.ndarray, channels: dict[str, np.ndarray], units: dict[str, str]) -> dict:
+    """``/peaks``: :func:`channel_peaks` for every channel."""
+    return {name: channel_peaks(t_us, y, units.get(name, "1")) for name, y in channels.items()}

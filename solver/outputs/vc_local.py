@@ -1,0 +1,93 @@
+"""The local viscous criterion VClocal from the muscle layer's compression (PHYSICS.md 4).
+
+Gui, Zhu et al., CMES 148(1) 2026, after the viscous criterion of Lau & Viano (1986):
+
+    D_local(t) = u_outer(t) - u_inner(t)     (muscle.outer.disp - muscle.inner.disp, m)
+    C(t)       = D_local(t) / D0
+    VC(t)      = dD_local/dt (t) * C(t)      (m/s)
+
+dD_local/dt is taken by central differences at the output interval (``numpy.gradient``: second
+order inside, one-sided first order at the two ends), with no filter. The paper: D0 33.71 mm,
+max compression 1.22 mm (3.62 %), peak compression velocity 17.24 m/s at 62 us on our clock,
+VClocal,max 0.249 m/s.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..result import Histories
+from .json_safe import finite_or_none
+from .risk import risk_summary
+from .stages import sample_times_us
+
+OUTER_CHANNEL = "muscle.outer.disp"
+INNER_CHANNEL = "muscle.inner.disp"
+
+
+def compression_history(histories: Histories) -> np.ndarray:
+    """D_local(t) = muscle.outer.disp - muscle.inner.disp (m); KeyError if a channel is missing."""
+    outer = np.asarray(histories.channels[OUTER_CHANNEL], dtype=float)
+    inner = np.asarray(histories.channels[INNER_CHANNEL], dtype=float)
+    return outer - inner
+
+
+def compression_rate(d_local_m: np.ndarray, dt_s: float) -> np.ndarray:
+    """dD_local/dt (m/s) by central differences at the output interval, no filter."""
+    d = np.asarray(d_local_m, dtype=float)
+    if d.size < 2:
+        return np.zeros_like(d)
+    return np.gradient(d, dt_s)
+
+
+def vc_local_history(histories: Histories, d0_mm: float) -> np.ndarray:
+    """VC(t) = dD_local/dt * D_local/D0 (m/s), the ``vc_local`` channel (PHYSICS.md 4)."""
+    if d0_mm is None or not float(d0_mm) > 0.0:
+        raise ValueError(f"d0_mm must be a positive thickness, got {d0_mm!r}")
+    d = compression_history(histories)
+    return compression_rate(d, histories.dt_s) * d / (1e-3 * float(d0_mm))
+
+
+def _argmax_or_none(y: np.ndarray) -> int | None:
+    if y.size == 0 or not np.all(np.isfinite(y)):
+        return None
+    return int(np.argmax(y))
+
+
+def vc_local_summary(
+    histories: Histories, d0_mm: float | None, risk_curve_name: str
+) -> dict[str, Any] | None:
+    """RESULT.md ``/vc_local``; None when the muscle channels are missing (no body).
+
+    Without ``d0_mm`` the compression and its rate are still given; the ratio, VC and risk
+    are None.
+    """
+    if OUTER_CHANNEL not in histories.channels or INNER_CHANNEL not in histories.channels:
+        return None
+    t_us = sample_times_us(histories.t0_s, histories.dt_s, histories.n)
+    d = compression_history(histories)
+    rate = compression_rate(d, histories.dt_s)
+    i_d = _argmax_or_none(d)
+    i_rate = _argmax_or_none(rate)
+    out: dict[str, Any] = {
+        "d0_mm": finite_or_none(d0_mm),
+        "max_compression_mm": None if i_d is None else finite_or_none(1e3 * d[i_d]),
+        "time_of_max_compression_us": None if i_d is None else finite_or_none(t_us[i_d]),
+        "max_compression_ratio_pct": None,
+        "max_compression_velocity_m_s": None if i_rate is None else finite_or_none(rate[i_rate]),
+        "time_of_max_velocity_us": None if i_rate is None else finite_or_none(t_us[i_rate]),
+        "time_of_vc_max_us": None,
+        "vc_max_m_s": None,
+    }
+    if d0_mm is not None and float(d0_mm) > 0.0 and i_d is not None:
+        d0_m = 1e-3 * float(d0_mm)
+        vc = rate * d / d0_m
+        i_vc = _argmax_or_none(vc)
+        out["max_compression_ratio_pct"] = finite_or_none(100.0 * d[i_d] / d0_m)
+        if i_vc is not None:
+            out["vc_max_m_s"] = finite_or_none(vc[i_vc])
+            out["time_of_vc_max_us"] = finite_or_none(t_us[i_vc])
+    out["risk"] = risk_summary(out["vc_max_m_s"], risk_curve_name)
+    return out

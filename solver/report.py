@@ -1,0 +1,77 @@
+"""Channels and the summary of a shot from the raw probe table of ``model.run_shot``."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .assembly import ShotModel
+from .kernels import ledger as lg
+from .outputs import summarize, vc_local_history
+from .result import Histories
+
+TWO_PI = 2.0 * math.pi
+
+SETUP_NOTES = {
+    "free_standing": (
+        "insert alone in a rigid frame: our reading of the paper's 3D-DIC BFD test "
+        "(DIC needs a view of the back face)"
+    ),
+    "filling_block": "insert on a block of the muscle-equivalent filling: our reading of the paper's indentation test",
+    "thorax": "insert on the thorax, in full contact (straps); organ responses as in the paper's FE model",
+}
+
+
+def shot_histories(model: ShotModel, raw: dict[str, Any], out_dt: float) -> Histories:
+    """History channels (SI) on the output grid; accelerations by central differences."""
+    out = raw["out"]
+    channels: dict[str, np.ndarray] = {}
+    for k, name in enumerate(raw["names"]):
+        channels[name] = np.ascontiguousarray(out[:, k])
+    if "sternum.velocity" in channels:
+        channels["sternum.accel"] = np.gradient(channels["sternum.velocity"], out_dt)
+    hist = Histories(0.0, out_dt, channels)
+    if model.d0_mm is not None and "muscle.outer.disp" in channels:
+        hist.channels["vc_local"] = vc_local_history(hist, model.d0_mm)
+        hist.units["vc_local"] = "m/s"
+    return hist
+
+
+def energy_summary(raw: dict[str, Any]) -> dict[str, Any]:
+    """The ledger in J (full 3D, per radian x 2 pi) and its balance error (PHYSICS.md 3)."""
+    led = raw["ledger"]
+    e0 = raw["e0"]
+    cols = raw["out"][:, raw["ledger_cols"]]
+    total = cols[:, : lg.EXTERNAL].sum(axis=1) - cols[:, lg.EXTERNAL]
+    err_hist = 100.0 * np.abs(total - e0) / e0
+    structure = led[lg.INTERNAL] + led[lg.VISCOUS] + led[lg.HOURGLASS] + led[lg.DRAWIN_FRICTION]
+    out = {f"{name}_j": float(led[i] * TWO_PI) for i, name in enumerate(lg.NAMES)}
+    out.update(
+        {
+            "initial_j": float(e0 * TWO_PI),
+            "balance_error_pct": float(err_hist[-1]),
+            "max_balance_error_pct": float(err_hist.max()),
+            "balance_reference": "projectile kinetic energy at contact",
+            "hourglass_pct_of_internal": float(
+                100.0 * led[lg.HOURGLASS] / led[lg.INTERNAL] if led[lg.INTERNAL] > 0 else 0.0
+            ),
+            "work_on_target_j": float(raw["work_on_target_j"]),
+            "absorbed_by_structure_j": float(structure * TWO_PI),
+        }
+    )
+    return out
+
+
+def shot_summary(model: ShotModel, raw: dict[str, Any], hist: Histories, site_preset: str) -> dict[str, Any]:
+    """RESULT.md's summary for one shot (provenance is added by the caller)."""
+    s = summarize(hist, setup=site_preset, d0_mm=model.d0_mm)
+    s["energy"] = energy_summary(raw)
+    s["setup"] = {"impact_site": site_preset, "reading": SETUP_NOTES[model.setup]}
+    return s
+
+
+def element_cycles(model: ShotModel, steps: int) -> int:
+    """PHYSICS.md 3: (tissue elements + laminate segments + rod degrees of freedom) x steps."""
+    return int(steps * (model.n_elements + (model.plate.n_nodes - 1) + 1))

@@ -1,0 +1,107 @@
+"""The paper's fitted forms recover known coefficients from curves made from them."""
+
+import numpy as np
+import pytest
+
+from solver.outputs.fits import (
+    displacement_form,
+    fit_channels,
+    fit_displacement,
+    fit_stress,
+    stress_form,
+)
+from solver.outputs.stages import sample_times_us, stage_windows_us
+
+T_III_US = np.arange(0.0, 41.0, 0.2)  # stage III: 41 us long
+T_IV_US = np.arange(0.0, 1520.0, 1.0)  # stage IV: 72 to 1592 us
+DISP_TRUE = {"a": 0.5, "b": 0.02, "c": 0.01, "d": 0.1}
+STRESS_CASES = [
+    {"A": 2.71, "tr": 40.0, "p": 3.0, "td": 306.37, "C": 1.5, "tc": 200.0},
+    {"A": 1.0, "tr": 20.0, "p": 30.0, "td": 136.97, "C": 0.2, "tc": 50.0},
+    {"A": 3.0, "tr": 10.0, "p": 1.5, "td": 80.0, "C": 1.0, "tc": 600.0},
+]
+
+
+def values(fit: dict) -> dict[str, float]:
+    return {k: v["value"] for k, v in fit["coefficients"].items()}
+
+
+def assert_covers(fit: dict, truth: dict[str, float], n_sigma: float = 3.0) -> None:
+    for name, true in truth.items():
+        c = fit["coefficients"][name]
+        assert c["stderr"] is not None and c["stderr"] > 0.0, name
+        assert abs(c["value"] - true) <= n_sigma * c["stderr"], (name, c, true)
+
+
+@pytest.mark.parametrize(
+    "truth", [DISP_TRUE, {"a": 0.0, "b": -0.01, "c": 2e-11, "d": 0.63}, {**DISP_TRUE, "d": -0.2}]
+)
+def test_displacement_fit_recovers_exact_coefficients(truth):
+    fit = fit_displacement(T_III_US, displacement_form(T_III_US, **truth))
+    assert fit["converged"]
+    for name, true in truth.items():
+        assert values(fit)[name] == pytest.approx(true, rel=1e-5, abs=1e-9)
+    assert fit["r_squared"] == pytest.approx(1.0, abs=1e-10)
+    assert fit["rmse"] < 1e-8 and fit["rmse_unit"] == "mm"
+    assert fit["coefficients"]["d"]["unit"] == "1/us"
+
+
+def test_displacement_fit_with_noise_covers_the_truth():
+    rng = np.random.default_rng(1)
+    y = displacement_form(T_III_US, **DISP_TRUE) + rng.normal(0.0, 0.01, T_III_US.size)
+    fit = fit_displacement(T_III_US, y)
+    assert fit["converged"] and fit["r_squared"] > 0.99
+    assert fit["rmse"] == pytest.approx(0.01, rel=0.2)
+    assert_covers(fit, DISP_TRUE)
+
+
+@pytest.mark.parametrize("truth", STRESS_CASES)
+def test_stress_fit_recovers_exact_coefficients(truth):
+    fit = fit_stress(T_IV_US, stress_form(T_IV_US, **truth))
+    assert fit["converged"] and "not in the text" in fit["note"]
+    for name, true in truth.items():
+        assert values(fit)[name] == pytest.approx(true, rel=1e-4), name
+    assert fit["r_squared"] == pytest.approx(1.0, abs=1e-8)
+
+
+@pytest.mark.parametrize("truth", [STRESS_CASES[0], STRESS_CASES[2]])
+def test_stress_fit_with_noise_covers_the_truth(truth):
+    rng = np.random.default_rng(2)
+    y = stress_form(T_IV_US, **truth) + rng.normal(0.0, 0.02, T_IV_US.size)
+    fit = fit_stress(T_IV_US, y)
+    assert fit["converged"]
+    assert_covers(fit, truth)
+
+
+@pytest.mark.parametrize("fit", [fit_displacement, fit_stress])
+def test_unfittable_windows_report_and_do_not_raise(fit):
+    short = fit(np.arange(3.0), np.arange(3.0))
+    assert not short["converged"] and "too few" in short["message"]
+    flat = fit(np.arange(50.0), np.zeros(50))
+    assert not flat["converged"] and flat["r_squared"] is None
+    bad = np.ones(50)
+    bad[5] = np.nan
+    assert not fit(np.arange(50.0), bad)["converged"]
+    assert all(c["value"] is None for c in short["coefficients"].values())
+
+
+def test_fit_channels_uses_stage_windows_units_and_clock():
+    dt_s = 0.5e-6
+    t_us = sample_times_us(0.0, dt_s, 3185)  # 0 to 1592 us
+    windows = stage_windows_us(float(t_us[-1]) + 0.5)
+    tau3 = t_us - 31.0
+    tau4 = np.clip(t_us - 72.0, 0.0, None)
+    channels = {
+        "sternum.disp": 1e-3 * displacement_form(tau3, **DISP_TRUE),  # m
+        "heart.stress": 1e6 * stress_form(tau4, **STRESS_CASES[2]),  # Pa
+        "sternum.front.pressure": np.zeros_like(t_us),  # not fitted
+    }
+    fits = fit_channels(t_us, channels, windows)
+    assert set(fits) == {"sternum.disp", "heart.stress"}
+    disp, stress = fits["sternum.disp"], fits["heart.stress"]
+    assert disp["stage"] == "III" and disp["window_us"] == [31.0, 72.0]
+    assert stress["stage"] == "IV" and stress["window_us"] == [72.0, 1592.5]
+    for name, true in DISP_TRUE.items():
+        assert values(disp)[name] == pytest.approx(true, rel=1e-5)
+    for name, true in STRESS_CASES[2].items():
+        assert values(stress)[name] == pytest.approx(true, rel=1e-4)

@@ -1,0 +1,303 @@
+"""Verification of the laminate shell kernel (PHYSICS.md section 5, item 5).
+
+Each test drives ``plate_forces`` with the central-difference scheme of the model's driver
+(``_run_plate`` below, a test-only copy: velocities at half steps, BCs u_r = psi = 0 on the
+axis, optional clamped edge) and compares with an analytic answer.
+"""
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from solver.kernels import ledger as lg
+from solver.kernels import plate as pk
+from solver.kernels.penetration import conoid_load
+from solver.plate_mesh import (
+    build_plate,
+    disc_shares,
+    effective_membrane_modulus,
+    init_segment_state,
+    permanent_set,
+    plate_params,
+    plate_params_from_moduli,
+    ply_failure_map,
+)
+
+
+@numba.njit(cache=True)
+def _run_plate(
+    r0, X, psi, m, m_psi, seg_state, params, t_tab, force_tab, load_radius, t_end,
+    tssfac, damping, clamp_edge, drive_w0, ledger, hist,
+):  # fmt: skip
+    """Central-difference driver of one plate; returns (W_ext, KE, n_steps).
+
+    External load: ``conoid_load`` of the total force interpolated from (t_tab, force_tab) over
+    r <= load_radius. ``drive_w0`` >= 0 prescribes node 0's W velocity (and holds its R).
+    ``damping`` is mass-proportional (dynamic relaxation). ``hist[k]`` = W of node 0 by step.
+    """
+    n = X.shape[0]
+    v = np.zeros((n, 2))
+    vpsi = np.zeros(n)
+    f = np.zeros((n, 2))
+    fext = np.zeros((n, 2))
+    mp = np.zeros(n)
+    seg_out = np.zeros((n - 1, pk.N_SEG_OUT))
+    dt = tssfac * pk.plate_forces(r0, X, psi, v, vpsi, seg_state, params, 0.0, f, mp, ledger,
+                                  seg_out)
+    conoid_load(X[:, 0], np.interp(0.0, t_tab, force_tab), load_radius, fext)
+    t = 0.0
+    w_ext = 0.0
+    ke = 0.0
+    k = 0
+    while t < t_end:
+        for i in range(n):
+            for c in range(2):
+                v[i, c] += dt * (f[i, c] + fext[i, c]) / m[i]
+                v[i, c] *= 1.0 - damping * dt
+            vpsi[i] += dt * mp[i] / m_psi[i]
+            vpsi[i] *= 1.0 - damping * dt
+        v[0, 0] = 0.0
+        vpsi[0] = 0.0
+        if drive_w0 >= 0.0:
+            v[0, 1] = drive_w0
+        if clamp_edge:
+            v[n - 1, 0] = 0.0
+            v[n - 1, 1] = 0.0
+            vpsi[n - 1] = 0.0
+        for i in range(n):
+            X[i, 0] += dt * v[i, 0]
+            X[i, 1] += dt * v[i, 1]
+            psi[i] += dt * vpsi[i]
+        t += dt
+        f[:, :] = 0.0
+        mp[:] = 0.0
+        dt_new = pk.plate_forces(r0, X, psi, v, vpsi, seg_state, params, dt, f, mp, ledger,
+                                 seg_out)
+        w_ext += 0.5 * dt * np.sum(fext[:, 1] * v[:, 1])
+        fext[:, :] = 0.0
+        conoid_load(X[:, 0], np.interp(t, t_tab, force_tab), load_radius, fext)
+        w_ext += 0.5 * dt * np.sum(fext[:, 1] * v[:, 1])
+        if k < hist.shape[0]:
+            hist[k] = X[0, 1]
+        k += 1
+        dt = min(dt, tssfac * dt_new)
+    ke = 0.5 * np.sum(m * (v[:, 0] ** 2 + v[:, 1] ** 2)) + 0.5 * np.sum(m_psi * vpsi**2)
+    return w_ext, ke, k
+
+
+def _uhmwpe_params(**over):
+    """The sic10_uhmwpe12 laminate with the preset values (solver/presets/materials/uhmwpe.json)."""
+    kw = dict(
+        h=0.012, rho=970.0, E1=35e9, E2=35e9, G12=0.5e9, nu12=0.0, G13=0.3e9,
+        kappa=5.0 / 6.0, slip_stress=40e6, fail_strain=0.03, bending_factor=0.05,
+    )  # fmt: skip
+    kw.update(over)
+    return plate_params(**kw)
+
+
+def test_effective_modulus_range():
+    """Cross-ply compliance average gives 0.5-5 GPa over E1 25-55 GPa, G12 0.19-2 GPa."""
+    for e1 in (25e9, 55e9):
+        for g12 in (0.19e9, 2e9):
+            e_m = effective_membrane_modulus(e1, 3e9, g12, 0.3)
+            assert 0.5e9 <= e_m <= 5.5e9
+    # closed form: E1 = E2 = 35 GPa, G12 = 0.5 GPa, nu12 = 0
+    assert effective_membrane_modulus(35e9, 35e9, 0.5e9, 0.0) == pytest.approx(
+        1.0 / (0.75 / 35e9 + 0.125 / 0.5e9), rel=1e-12
+    )
+
+
+def test_mindlin_clamped_plate_uniform_pressure():
+    """Clamped circular Mindlin plate under uniform p: w0 = p a^4/(64 D) + p a^2/(4 kappa G h).
+
+    E = 1 GPa, nu = 0.3, G13 = 10 MPa (E/100, so the shear term is 64 % of w0), kappa = 5/6,
+    h = 10 mm, a = 100 mm, p = 1 kPa (w0/h = 0.005: membrane action negligible). Dynamic
+    relaxation with mass-proportional damping. Tolerance 2 %.
+    """
+    a, h, e, nu, g, kap, p = 0.1, 0.01, 1e9, 0.3, 1e7, 5.0 / 6.0, 1e3
+    params = plate_params_from_moduli(
+        h=h, rho=1000.0, E_membrane=e, E_bending=e, nu_bending=nu, G13=g, kappa=kap,
+        hoop_tension_only=False,
+    )  # fmt: skip
+    mesh = build_plate(radius=a, n_segments=80, params=params)
+    d = e * h**3 / (12.0 * (1.0 - nu * nu))
+    w_bend = p * a**4 / (64.0 * d)
+    w_shear = p * a**2 / (4.0 * kap * g * h)
+    X = mesh.X0.copy()
+    psi = np.zeros(mesh.n_nodes)
+    led = np.zeros(lg.N_SLOTS)
+    force = p * math.pi * a * a
+    _run_plate(
+        mesh.r0, X, psi, mesh.mass, mesh.mass_psi, mesh.seg_state, params,
+        np.array([0.0, 1.0]), np.array([force, force]), a, 0.03, 0.9, 1500.0, True, -1.0,
+        led, np.zeros(1),
+    )  # fmt: skip
+    assert w_shear / (w_bend + w_shear) > 0.3
+    assert X[0, 1] == pytest.approx(w_bend + w_shear, rel=0.02)
+
+
+def test_smith_transverse_wave_speed():
+    """Membrane struck transversely at V: kink speed U = c [sqrt(eps(1+eps)) - eps] (Smith).
+
+    A 1D string is the limit of the axisymmetric membrane far from the axis: a 1 m strip at
+    r = 1000 m (hoop strain ~ 1e-5), pure membrane (no bending, G13 = 0), E = 2 GPa,
+    rho = 1000 kg/m3. The end is driven at V from Smith's V(eps) for eps = 2 %
+    [L: Smith, McCrackin & Schiefer, Textile Res J 28 (1958) 288]. Tolerance 2 % on U and on
+    the strain behind the longitudinal wave.
+    """
+    e, rho, eps = 2e9, 1000.0, 0.02
+    c = math.sqrt(e / rho)
+    v_imp = c * math.sqrt(2.0 * eps * math.sqrt(eps * (1.0 + eps)) - eps * eps)
+    u_smith = c * (math.sqrt(eps * (1.0 + eps)) - eps)
+    params = plate_params_from_moduli(
+        h=0.001, rho=rho, E_membrane=e, E_bending=e, nu_bending=0.0, G13=0.0, bending_factor=0.0
+    )
+    n = 2000
+    r0 = 1000.0 + np.linspace(0.0, 1.0, n + 1)
+    X = np.zeros((n + 1, 2))
+    X[:, 0] = r0
+    seg = init_segment_state(r0, X, rho * 0.001)
+    base = disc_shares(r0, r0[-1]) - disc_shares(r0, r0[0])
+    m = rho * 0.001 * base
+    t_end = 0.75 / c
+    led = np.zeros(lg.N_SLOTS)
+    _run_plate(
+        r0, X, np.zeros(n + 1), m, m * 1e-6, seg, params, np.array([0.0, 1.0]),
+        np.zeros(2), 0.0, t_end, 0.9, 0.0, False, v_imp, led, np.zeros(1),
+    )  # fmt: skip
+    w0 = X[0, 1]
+    x = X[:, 0] - r0[0]
+    span = u_smith * t_end
+    sel = (x > 0.2 * span) & (x < 0.7 * span)
+    slope = np.polyfit(x[sel], X[sel, 1], 1)[0]
+    u_num = w0 / abs(slope) / t_end
+    assert u_num == pytest.approx(u_smith, rel=0.02)
+    mid = (seg[:, pk.S_RM0] - r0[0] > 0.3 * span) & (seg[:, pk.S_RM0] - r0[0] < 0.7 * span)
+    assert np.mean(seg[mid, pk.S_EPS_S]) == pytest.approx(eps, rel=0.02)
+
+
+def test_large_deflection_energy_bound_and_ledger():
+    """Insert in a clamped frame under a 6 N s central pulse over r <= 20 mm.
+
+    Energy bound: stored (internal) + dissipated (draw-in) <= work done by the load; ledger
+    closes: KE + INTERNAL + DRAWIN = W_ext within 1 % of W_ext. Deflection is large (> h).
+    """
+    params = _uhmwpe_params()
+    mesh = build_plate(
+        radius=0.143, n_segments=50, params=params, ceramic_thickness=0.01,
+        ceramic_density=3215.0, ceramic_radius=0.126,
+    )  # fmt: skip
+    X = mesh.X0.copy()
+    psi = np.zeros(mesh.n_nodes)
+    led = np.zeros(lg.N_SLOTS)
+    t_tab = np.array([0.0, 30e-6, 60e-6, 1.0])
+    f_tab = np.array([0.0, 2e5, 0.0, 0.0])
+    hist = np.zeros(200000)
+    w_ext, ke, k = _run_plate(
+        mesh.r0, X, psi, mesh.mass, mesh.mass_psi, mesh.seg_state, params, t_tab, f_tab, 0.02,
+        1.5e-3, 0.9, 0.0, True, -1.0, led, hist,
+    )  # fmt: skip
+    bfd_peak = hist[:k].max()
+    assert bfd_peak > 0.012
+    stored_dissipated = led[lg.INTERNAL] + led[lg.DRAWIN_FRICTION]
+    assert stored_dissipated <= w_ext * 1.005
+    assert led[lg.DRAWIN_FRICTION] > 0.0
+    assert ke + stored_dissipated == pytest.approx(w_ext, rel=0.01)
+    # the insert's permanent set is readable after the run
+    ps = permanent_set(mesh.seg_state)
+    assert np.max(ps["slip_meridional"]) > 0.0
+    assert ply_failure_map(mesh.seg_state).shape == (50,)
+
+
+def test_stable_step_scales_with_dr():
+    """Mindlin with reduced shear integration: halving dr halves the stable step (within 5 %)."""
+    params = _uhmwpe_params(bending_factor=1.0)
+    steps = []
+    for n_seg in (40, 80):
+        mesh = build_plate(radius=0.143, n_segments=n_seg, params=params)
+        n = mesh.n_nodes
+        steps.append(
+            pk.plate_forces(
+                mesh.r0, mesh.X0.copy(), np.zeros(n), np.zeros((n, 2)), np.zeros(n),
+                mesh.seg_state, params, 0.0, np.zeros((n, 2)), np.zeros(n),
+                np.zeros(lg.N_SLOTS), np.zeros((n - 1, pk.N_SEG_OUT)),
+            )  # fmt: skip
+        )
+    assert steps[1] / steps[0] == pytest.approx(0.5, rel=0.05)
+
+
+def _stretch_call(mesh, X, params):
+    n = mesh.n_nodes
+    f = np.zeros((n, 2))
+    out = np.zeros((n - 1, pk.N_SEG_OUT))
+    pk.plate_forces(
+        mesh.r0, X, np.zeros(n), np.zeros((n, 2)), np.zeros(n), mesh.seg_state, params, 0.0, f,
+        np.zeros(n), np.zeros(lg.N_SLOTS), out,
+    )  # fmt: skip
+    return f, out
+
+
+def test_hoop_is_tension_only():
+    """Radial contraction gives no compressive hoop resultant; expansion gives tension."""
+    params = _uhmwpe_params(slip_stress=1e12, fail_strain=1.0)
+    mesh = build_plate(radius=0.1, n_segments=10, params=params)
+    X = mesh.X0.copy()
+    X[:, 0] *= 0.99
+    _, out = _stretch_call(mesh, X, params)
+    assert np.all(out[:, pk.O_N_T] == 0.0)
+    assert np.all(out[:, pk.O_N_S] < 0.0)  # the meridional direction keeps its stiffness
+    X[:, 0] = mesh.r0 * 1.01
+    _, out = _stretch_call(mesh, X, params)
+    e_m = params[pk.P_E_MEM]
+    assert out[:, pk.O_N_T] == pytest.approx(e_m * 0.012 * 0.01, rel=1e-6)
+
+
+def test_drawin_slip_leaves_permanent_set():
+    """Equibiaxial stretch past the flow stress, then unloading: the slip strain stays.
+
+    Flow at sigma_slip = 40 MPa (elastic limit sigma/E_m = 1.1 %); stretch to 5 %, unload to 3 %
+    (elastic: meridional compression below the flow stress, hoop slack), then to the permanent
+    set itself, where both resultants vanish.
+    """
+    sig = 40e6
+    params = _uhmwpe_params(slip_stress=sig, fail_strain=1.0)
+    mesh = build_plate(radius=0.1, n_segments=10, params=params)
+    e_m = params[pk.P_E_MEM]
+    strain = 0.05
+    X = mesh.X0.copy()
+    X[:, 0] = mesh.r0 * (1.0 + strain)
+    _, out = _stretch_call(mesh, X, params)
+    assert out[:, pk.O_N_T] == pytest.approx(sig * 0.012, rel=1e-9)
+    expected_set = strain - sig / e_m
+    X[:, 0] = mesh.r0 * 1.03
+    _, out = _stretch_call(mesh, X, params)
+    assert out[:, pk.O_SLIP_T] == pytest.approx(expected_set, rel=1e-9)
+    assert out[:, pk.O_SLIP_S] == pytest.approx(expected_set, rel=1e-9)
+    assert np.all(out[:, pk.O_N_T] == 0.0)  # wrinkled on unloading
+    assert out[:, pk.O_N_S] == pytest.approx(e_m * 0.012 * (0.03 - expected_set), rel=1e-9)
+    X[:, 0] = mesh.r0 * (1.0 + expected_set)
+    _, out = _stretch_call(mesh, X, params)
+    assert np.max(np.abs(out[:, pk.O_N_S])) < 1e-6 * sig * 0.012
+    assert np.max(np.abs(out[:, pk.O_N_T])) < 1e-6 * sig * 0.012
+    assert permanent_set(mesh.seg_state)["slip_hoop"] == pytest.approx(expected_set, rel=1e-9)
+
+
+def test_ply_failure_is_irreversible():
+    """Past the failure strain the membrane loses its stiffness and does not regain it."""
+    params = _uhmwpe_params(slip_stress=1e12, fail_strain=0.03)
+    mesh = build_plate(radius=0.1, n_segments=10, params=params)
+    X = mesh.X0.copy()
+    X[:, 0] = mesh.r0 * 1.02
+    _, out = _stretch_call(mesh, X, params)
+    assert np.all(out[:, pk.O_DMG] == 0.0)
+    n_before = out[:, pk.O_N_T].copy()
+    X[:, 0] = mesh.r0 * 1.05  # past e_f (1 + soften) = 3.75 %
+    _stretch_call(mesh, X, params)
+    assert np.all(ply_failure_map(mesh.seg_state) == 1.0)
+    X[:, 0] = mesh.r0 * 1.02
+    _, out = _stretch_call(mesh, X, params)
+    assert np.all(out[:, pk.O_DMG] == 1.0)
+    assert np.all(out[:, pk.O_N_T] == 0.0)
+    assert np.all(n_before > 0.0)
