@@ -162,6 +162,10 @@ def serve(host: str, port: int, workers: int) -> int:
         pool.start()
         supervisor = threading.Thread(target=pool.supervise, args=(stop,), daemon=True)
         supervisor.start()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        # uvicorn re-raises the signal it caught once it has shut down; with this handler in
+        # place that is a no-op, so the workers below are stopped and the exit status is 0.
+        signal.signal(sig, lambda *_: None)
     try:
         config = uvicorn.Config(
             create_app(settings, db), host=host, port=port, log_level="info", access_log=False

@@ -20,10 +20,12 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import timedelta
-from typing import Any
+from typing import Any, cast
 
 import sqlalchemy as sa
 from sqlalchemy.engine import Connection
+
+from solver.outputs.json_safe import json_clean
 
 from .db import Database, utcnow
 from .jobs import histories as hist_codec
@@ -41,9 +43,9 @@ from .jobs.models import (
 )
 from .kinds import ChildJob, Succeeded
 
-JOBS = Job.__table__
-RESULTS = Result.__table__
-HISTORIES = History.__table__
+JOBS = cast(sa.Table, Job.__table__)
+RESULTS = cast(sa.Table, Result.__table__)
+HISTORIES = cast(sa.Table, History.__table__)
 
 
 def new_worker_id() -> str:
@@ -192,7 +194,7 @@ def complete(db: Database, c: Claim, outcome: Succeeded) -> bool:
             RESULTS.insert()
             .values(
                 kind=c.kind,
-                summary=outcome.summary,
+                summary=json_clean(outcome.summary),  # NaN is not JSON (PostgreSQL refuses it)
                 cache_key=outcome.cache_key,
                 spec_sha256=outcome.spec_sha256,
                 solver_version=outcome.solver_version,

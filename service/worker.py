@@ -234,6 +234,7 @@ def process_main(settings_data: dict[str, Any], index: int) -> None:
     worker = Worker(settings)
     signal.signal(signal.SIGTERM, lambda *_: worker.request_stop())
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the supervisor turns Ctrl-C into SIGTERM
+    threading.Thread(target=_stop_when_orphaned, args=(worker, os.getppid()), daemon=True).start()
     names = kinds.load(settings.kind_modules)
     if settings.warm_up:
         warm_up()
@@ -241,6 +242,15 @@ def process_main(settings_data: dict[str, Any], index: int) -> None:
     worker.run()
     worker.db.dispose()
     log.info("worker %s stopped", worker.worker_id)
+
+
+def _stop_when_orphaned(worker: Worker, parent_pid: int) -> None:
+    # A supervisor killed with SIGKILL cannot stop its children: they stop themselves.
+    while not worker.stop.wait(1.0):
+        if os.getppid() != parent_pid:
+            log.warning("supervisor %d is gone; stopping", parent_pid)
+            worker.request_stop()
+            return
 
 
 def warm_up() -> None:

@@ -142,6 +142,7 @@ def run_shot(
         "elem_pressure": np.zeros(1), "elem_vm": np.zeros(1), "status": np.zeros(2, dtype=np.int64),
     }  # fmt: skip
     ledger = np.zeros(lg.N_SLOTS)
+    ledger_n = np.zeros(lg.N_SLOTS)
     probe_kind = np.array([p[1] for p in model.probes], dtype=np.int64)
     probe_index = np.array([p[2] for p in model.probes], dtype=np.int64)
     ledger_probe0 = len(model.probes)
@@ -161,7 +162,7 @@ def run_shot(
         model.half_thickness, model.has_tissue, tx, model.tx0, tv, model.tm, model.tfix,
         model.tconn, model.tmat, model.tmat_table, st["stress"], st["hist"], st["hg"], tf,
         st["elem_pressure"], st["elem_vm"], st["status"], model.surf, model.kc, model.cc,
-        model.gap0, q1, q2, HOURGLASS_COEFFICIENT, ledger, model.source, probe_kind,
+        model.gap0, q1, q2, HOURGLASS_COEFFICIENT, ledger, ledger_n, model.source, probe_kind,
         probe_index, ch_prev, ch_now, out, out_dt, out_next, model.dt_contact,
     )  # fmt: skip
     # initial force evaluation (dt = 0: no state change) gives the first stable step
@@ -175,13 +176,16 @@ def run_shot(
     dt_first = clock[tl.CL_DT_RAW] * solver["tssfac"]
     e0 = 0.5 * model.projectile_mass_kg * model.proj[0] ** 2 / TWO_PI
     ledger[lg.KINETIC] = e0
+    ledger_n[:] = ledger
     for k in range(n_pr):
         ch_now[k] = tl._probe(
             probe_kind[k], probe_index[k], model.px, model.px0, pv, tx, model.tx0, tv,
-            st["elem_pressure"], st["elem_vm"], model.proj, ledger, clock,
+            st["elem_pressure"], st["elem_vm"], model.proj, ledger_n, clock,
         )  # fmt: skip
     lo, hi = progress_span
     while True:
+        if cancelled is not None and cancelled():
+            raise SolverCancelled(f"cancelled at t = {clock[tl.CL_T] * 1e6:.1f} us")
         code = tl.advance(CHUNK_STEPS, clock, *args_state)
         t = clock[tl.CL_T]
         if code == tl.RUN_TISSUE_FAILED:
@@ -200,21 +204,19 @@ def run_shot(
             )
         if clock[tl.CL_STEPS] > STEP_BUDGET:
             raise SolverError("step_budget", f"more than {STEP_BUDGET} steps", t_us=t * 1e6)
-        err = balance_error_pct(ledger, e0)
+        err = balance_error_pct(ledger_n, e0)
         if not math.isfinite(err) or err > ENERGY_GUARD_PCT:
             raise SolverError("energy_balance", f"energy ledger off by {err:.2f} %", t_us=t * 1e6)
         if progress is not None:
             progress(lo + (hi - lo) * min(1.0, t / t_end), stage_name(t))
         if code == tl.RUN_FINISHED:
             break
-        if cancelled is not None and cancelled():
-            raise SolverCancelled(f"cancelled at t = {t * 1e6:.1f} us")
     return {
         "out": out,
         "names": [p[0] for p in model.probes],
         "ledger_cols": slice(ledger_probe0, ledger_probe0 + lg.N_SLOTS),
         "dt_col": n_pr - 1,
-        "ledger": ledger.copy(),
+        "ledger": ledger_n.copy(),
         "e0": e0,
         "steps": int(clock[tl.CL_STEPS]),
         "dt_min_s": float(clock[tl.CL_DT_MIN]),

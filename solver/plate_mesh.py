@@ -199,8 +199,6 @@ def build_plate(
     seg_state = init_segment_state(r0, X0, rho * h, mu_c, a_cer)
     # slant-length factor per segment (1 for a flat plate)
     slant = seg_state[:, pk.S_L0] / np.diff(r0)
-    mass = np.zeros_like(r0)
-    rot = np.zeros_like(r0)
     base = disc_shares(r0, radius)
     cer = disc_shares(r0, a_cer) if mu_c > 0.0 else np.zeros_like(r0)
     # per-node slant factor: average of the adjacent segments'

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from solver.outputs.json_safe import json_clean
 from solver.result import Histories
 
 DTYPE = "<f8"
@@ -63,10 +64,16 @@ def decode(rows: Iterable[Any]) -> Histories:
     return Histories(t0_s, dt_s, channels, units)
 
 
+def to_json(hist: Histories) -> dict[str, Any]:
+    """JSON of one shot: ``t0_s``, ``dt_s``, ``time_s`` and channels; missing samples are null."""
+    return json_clean(hist.to_json())
+
+
 def to_npz(hist: Histories) -> bytes:
     """NumPy ``.npz``: ``time_s`` plus one array per channel (named as the channel)."""
     buf = io.BytesIO()
-    np.savez(buf, time_s=hist.t_s, **hist.channels)
+    arrays: dict[str, Any] = {"time_s": hist.t_s, **hist.channels}
+    np.savez(buf, **arrays)
     return buf.getvalue()
 
 

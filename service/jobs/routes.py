@@ -92,4 +92,4 @@ def get_histories(
             media_type="application/octet-stream",
             headers={"Content-Disposition": f'attachment; filename="{job_id}.shot{shot}.npz"'},
         )
-    return JSONResponse({"shot": shot, **hist.to_json()})
+    return JSONResponse({"shot": shot, **hist_codec.to_json(hist)})

@@ -8,8 +8,9 @@ PHYSICS.md 2.1. The bullet is a Tate-Alekseevskii eroding rod [L: Tate, J Mech P
 with V the rod's velocity and U the penetration velocity, both relative to the moving target
 (the plate centre: ``V_rel = V - v_target``). Regimes, per step:
 - dwell (``1/2 rho_p V_rel^2 + Y_p <= R_t``): U = 0, the rod erodes at its face against a
-  ceramic that does not give way; interface pressure ``p = Y_p + 1/2 rho_p V_rel^2``;
-- penetration: U from the quadratic, ``p = R_t + 1/2 rho_t U^2``;
+  ceramic that does not give way; interface pressure ``p = Y_p + c_f rho_p V_rel^2``;
+- penetration: U from the quadratic, ``p = Y_p + c_f rho_p (V_rel - U)^2``
+  (= ``R_t + 1/2 rho_t U^2`` at c_f = 1/2);
 - rigid penetration (``Y_p >= R_t + 1/2 rho_t V_rel^2``, only if Y_p > R_t): U = V_rel, no
   erosion, ``rho_p L dV/dt = -p``.
 Depth into the ceramic is limited by its thickness h_c: once the nose reaches the backing the

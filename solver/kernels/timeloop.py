@@ -9,7 +9,8 @@ subsystem updates its state to n+1 and adds its forces at n+1. The step is
 
 Kinetic energy is booked at whole steps as ``1/2 m v_{n-1/2} . v_{n+1/2}`` (the leapfrog's
 conserved kinetic energy for linear systems), so the ledger of an elastic run is flat to
-second order in dt.
+second order in dt. ``ledger_n`` is the ledger at step n (kinetic energy at n with every work
+slot booked up to n), the one the probes and the guard read.
 
 Effect slot: ``source`` rows ``(kind, target, index, component, amplitude, t_on, t_off)`` add
 built-in per-step source terms (kind 0 = none, 1 = a constant nodal force on the tissue,
@@ -237,6 +238,7 @@ def advance(
     q2,
     hg_coef,
     ledger,
+    ledger_n,
     source,
     probe_kind,
     probe_index,
@@ -265,19 +267,22 @@ def advance(
             clock[CL_DT_MIN] = dt  # the stable step, before the last step is clipped to t_end
         if t + dt > clock[CL_T_END]:
             dt = clock[CL_T_END] - t
+        # central difference with a varying step: v_{n+1/2} = v_{n-1/2} + a_n (dt_{n-1/2} + dt_{n+1/2})/2
+        # (LS-DYNA Theory Manual, time integration); the first step starts from rest at half a step
+        dtv = 0.5 * (clock[CL_DT] + dt)
         ke = 0.0
-        w_rod = 0.0  # work of the conoid load on the laminate over this step (J/rad)
+        w_rod = 0.0  # work of the conoid load on the laminate over this update (J/rad)
         # velocities to n+1/2 and positions to n+1 (laminate)
         for i in range(px.shape[0]):
             for c in range(2):
                 v_old = pv[i, c]
-                v_new = (v_old + dt * pf[i, c] / pm[i]) * (1.0 - pfix[i, c])
+                v_new = (v_old + dtv * pf[i, c] / pm[i]) * (1.0 - pfix[i, c])
                 ke += 0.5 * pm[i] * v_old * v_new
-                w_rod += pfc[i, c] * 0.5 * (v_old + v_new) * dt
+                w_rod += pfc[i, c] * 0.5 * (v_old + v_new) * dtv
                 pv[i, c] = v_new
                 px[i, c] += dt * v_new
             w_old = pvpsi[i]
-            w_new = (w_old + dt * pm_psi[i] / pm_rot[i]) * (1.0 - pfix[i, 2])
+            w_new = (w_old + dtv * pm_psi[i] / pm_rot[i]) * (1.0 - pfix[i, 2])
             ke += 0.5 * pm_rot[i] * w_old * w_new
             pvpsi[i] = w_new
             ppsi[i] += dt * w_new
@@ -285,10 +290,19 @@ def advance(
             for i in range(tx.shape[0]):
                 for c in range(2):
                     v_old = tv[i, c]
-                    v_new = (v_old + dt * tf[i, c] / tm[i]) * (1.0 - tfix[i, c])
+                    v_new = (v_old + dtv * tf[i, c] / tm[i]) * (1.0 - tfix[i, c])
                     ke += 0.5 * tm[i] * v_old * v_new
                     tv[i, c] = v_new
                     tx[i, c] += dt * v_new
+        # ERODED is the rod's kinetic energy lost minus the work it actually did on the
+        # laminate, as the laminate received it (the kernel's own trapezoid estimate is
+        # replaced: its work is added back below)
+        ledger[ERODED] -= w_rod
+        # the balance is taken here, at step n: kinetic energy at n with every other slot as
+        # booked up to n (the force call below books the work of n -> n+1)
+        ledger[KINETIC] = ke + projectile_kinetic_energy(proj)
+        for k in range(ledger.shape[0]):
+            ledger_n[k] = ledger[k]
         t_new = t + dt
         work_est = proj[PS_WORK]
         dt_raw = evaluate_forces(
@@ -297,11 +311,7 @@ def advance(
             thist, thg, tf, tp, tvm, tstatus, surf, kc, cc, gap0, q1, q2, hg_coef, ledger,
             source, t_new, dt_contact,
         )  # fmt: skip
-        ke += projectile_kinetic_energy(proj)
-        # ERODED is the rod's kinetic energy lost minus the work it actually did on the
-        # laminate, as the laminate received it (the kernel's trapezoid estimate replaced)
-        ledger[ERODED] += (proj[PS_WORK] - work_est) / TWO_PI - w_rod
-        ledger[KINETIC] = ke
+        ledger[ERODED] += (proj[PS_WORK] - work_est) / TWO_PI
         clock[CL_T] = t_new
         clock[CL_DT] = dt
         clock[CL_DT_RAW] = dt_raw
@@ -314,7 +324,7 @@ def advance(
         for k in range(n_pr):
             ch_prev[k] = ch_now[k]
             ch_now[k] = _probe(
-                probe_kind[k], probe_index[k], px, px0, pv, tx, tx0, tv, tp, tvm, proj, ledger,
+                probe_kind[k], probe_index[k], px, px0, pv, tx, tx0, tv, tp, tvm, proj, ledger_n,
                 clock,
             )  # fmt: skip
         while out_next[0] < n_out and out_next[0] * out_dt <= t_new + 1e-15:

@@ -1,25 +1,32 @@
 """Fit of the stage IV stress form (see :mod:`solver.outputs.fit_forms`).
 
-The form ``s = A (t/tr)^p/(1+(t/tr)^p) exp(-t/td) + C (1 - exp(-t/tc))`` has many local minima
-when its time scales overlap, so the fit is global-then-local:
+The form ``s = A (t/tr)^p/(1+(t/tr)^p) exp(-t/td) + C (1 - exp(-t/tc))`` is linear in (A, C)
+and has many local minima in (tr, p, td, tc) when its time scales overlap, so the fit is
+global-then-local, by variable projection (Golub & Pereyra, SIAM J. Numer. Anal. 10, 1973):
+for given q = ln(tr, p, td, tc) the amplitudes (A, C) are the linear least-squares solution, and
+only q is searched, on the residual of that projection.
 
-1. grid over (tr, p, td, tc) with A and C solved by linear least squares at each point;
-2. from the best grid point of each (tr, tc) pair (the dozen best pairs), a variable-projection
-   least-squares search over log(tr, p, td, tc) on at most ~500 samples;
-3. ``scipy.optimize.curve_fit`` (trust-region reflective, positivity bounds) on all samples from
-   the best few searches, in the coefficients themselves, for the covariance.
+1. grid over (tr, p, td, tc) with (A, C) by the 2x2 normal equations, all points at once, on the
+   window resampled uniformly to at most ``SEARCH_POINTS`` samples (linear interpolation);
+2. from the best grid point of each of the best ``VP_STARTS`` (tr, tc) pairs, a
+   Levenberg-Marquardt search over q, all starts in one batch, on the same resampled window,
+   with the analytic variable-projection Jacobian (Golub-Pereyra, full, not Kaufman's);
+3. the best ``POLISH_STARTS`` distinct searches polished by the same iteration on all samples;
+   the covariance is then ``s^2 pinv(J^T J)`` from the analytic Jacobian in all six coefficients
+   at the optimum, ``s^2 = SSR/(n - 6)`` (what ``scipy.optimize.curve_fit`` reports).
+
+Bounds (projected steps): tr in [1e-6, 100] T, p in [0.05, 200], td and tc in [1e-4, 1e4] T, T
+the window's last time. ``converged`` is True when the polish met its tolerance.
 """
 
 from __future__ import annotations
 
-import warnings
 from typing import Any
 
 import numpy as np
-from scipy.optimize import OptimizeWarning, curve_fit, least_squares
+from scipy.special import expit
 
 from .fit_forms import (
-    FIT_ERRORS,
     STRESS_FORM,
     STRESS_NOTE,
     STRESS_UNITS,
@@ -27,83 +34,211 @@ from .fit_forms import (
     empty_report,
     goodness,
     stress_form,
-    stress_rise,
     unfittable_reason,
 )
 
 NAMES = ("A", "tr", "p", "td", "C", "tc")
-VP_STARTS = 12  # searches from the best (tr, tc) grid pairs
-VP_MAX_NFEV = 30  # per search; the final curve_fit polishes
-_TR = np.array([0.003, 0.01, 0.03, 0.1, 0.3])
+SEARCH_POINTS = 256  # the grid and the searches run on the window resampled to this many
+VP_STARTS = 12  # searches, from the best (tr, tc) grid pairs
+POLISH_STARTS = 2  # best distinct searches polished on all samples
+SEARCH_ITER = 60
+POLISH_ITER = 200
+SEARCH_FTOL = 1e-6  # the search only has to find the basin
+MERGE = 1e-2  # searches closer than this in every ln q are one
+FTOL = 1e-8  # stop when a step lowers the SSR by less than this fraction (as curve_fit)
+_TR = np.array([0.003, 0.01, 0.03, 0.1, 0.3])  # times the window length T
 _P = np.array([0.5, 1.0, 2.0, 4.0, 10.0, 30.0])
 _TD = np.array([0.03, 0.1, 0.3, 1.0, 3.0, 10.0])
 _TC = np.array([0.01, 0.03, 0.1, 0.3, 1.0, 3.0])
+_Z_MIN = -745.0  # expit(_Z_MIN) == 0.0: the rise at t = 0 without -inf * 0
+_RIDGE = 1e-13  # relative ridge on the 2x2 normal matrix: (A, C) stay finite for collinear bases
 
 
-def _linear_amplitudes(b1: np.ndarray, b2: np.ndarray, y: np.ndarray) -> tuple[float, float]:
-    """Least-squares (A, C) of ``y ~ A b1 + C b2`` by the 2x2 normal equations."""
-    s11, s12, s22 = b1 @ b1, b1 @ b2, b2 @ b2
-    det = s11 * s22 - s12 * s12
-    if not abs(det) > 1e-12 * (s11 * s22 + 1e-300):
-        return 0.0, 0.0
-    r1, r2 = b1 @ y, b2 @ y
-    return (r1 * s22 - s12 * r2) / det, (s11 * r2 - s12 * r1) / det
+def _log_times(t: np.ndarray) -> np.ndarray:
+    return np.log(t)  # -inf at t = 0; the callers run under np.errstate(all="ignore")
 
 
-def _grid_starts(t: np.ndarray, y: np.ndarray, keep: int) -> list[np.ndarray]:
-    """The best grid point (tr, p, td, tc) of each (tr, tc) pair, best pairs first."""
+def _bases(q: np.ndarray, t: np.ndarray, log_t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """For each row of q = ln(tr, p, td, tc): p (K, 1), z = p ln(t/tr), s = expit(z) (the rise),
+    x = (t/td, t/tc) (K, 2, N), b1 = s exp(-t/td) and ec = exp(-t/tc)."""
+    p = np.exp(q[:, 1:2])
+    z = p * (log_t - q[:, 0:1])
+    np.maximum(z, _Z_MIN, out=z)
+    s = expit(z)
+    x = t * np.exp(-q[:, 2:4])[:, :, None]
+    ex = np.exp(-x)
+    return p, z, s, x, s * ex[:, 0], ex[:, 1]
+
+
+def _solve2(g11, g12, g22, r1, r2):
+    """(x1, x2) of the batched symmetric 2x2 systems, with the relative ridge ``_RIDGE``."""
+    ridge = _RIDGE * (g11 + g22) + 1e-300
+    g11, g22 = g11 + ridge, g22 + ridge
+    det = g11 * g22 - g12 * g12
+    return (r1 * g22 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
+
+
+def _projection(
+    q: np.ndarray, t: np.ndarray, log_t: np.ndarray, y: np.ndarray, jac: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """SSR (K,), amplitudes (K, 2), the residual ``r = A b1 + C b2 - y`` (K, N) with (A, C)
+    eliminated and, if ``jac``, its variable-projection Jacobian (K, 4, N), at each row of q.
+
+    With Phi = [b1 b2], G = Phi^T Phi and w = d(column)/dq_j, the exact Jacobian is
+    ``dr/dq_j = v - Phi G^-1 (Phi^T v + e_col (w . r))``, v = w times the column's amplitude.
+    """
+    p, z, s, x, b1, ec = _bases(q, t, log_t)
+    phi = np.stack((b1, 1.0 - ec), axis=1)  # (K, 2, N)
+    gram = phi @ phi.transpose(0, 2, 1)
+    g11, g12, g22 = gram[:, 0, 0], gram[:, 0, 1], gram[:, 1, 1]
+    rhs = phi @ y
+    A, C = _solve2(g11, g12, g22, rhs[:, 0], rhs[:, 1])
+    amp = np.stack((A, C), axis=1)
+    r = (amp[:, None, :] @ phi)[:, 0, :] - y
+    ssr = np.einsum("kn,kn->k", r, r)
+    if not jac:
+        return ssr, amp, r, None
+    w = np.empty((q.shape[0], 4, t.size))  # d column / d q_j; columns 1, 1, 1, 2
+    g = b1 * (1.0 - s)  # d b1 / d z
+    np.multiply(-p, g, out=w[:, 0])
+    np.multiply(z, g, out=w[:, 1])
+    np.multiply(b1, x[:, 0], out=w[:, 2])
+    np.multiply(-ec, x[:, 1], out=w[:, 3])
+    v = w * amp[:, (0, 0, 0, 1), None]
+    h = v @ phi.transpose(0, 2, 1)  # (K, 4, 2)
+    wr = (w @ r[:, :, None])[:, :, 0]
+    h[:, :3, 0] += wr[:, :3]
+    h[:, 3, 1] += wr[:, 3]
+    a1, a2 = _solve2(g11[:, None], g12[:, None], g22[:, None], h[:, :, 0], h[:, :, 1])
+    J = v - np.stack((a1, a2), axis=2) @ phi
+    return ssr, amp, r, J
+
+
+def _levenberg_marquardt(
+    q0: np.ndarray,
+    t: np.ndarray,
+    y: np.ndarray,
+    bounds: tuple[np.ndarray, np.ndarray],
+    max_iter: int,
+    ftol: float,
+    merge: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Projected Levenberg-Marquardt on the variable-projection residual, every row of q0 (K, 4)
+    a separate problem, all in one batch: Marquardt's scaling by diag(J^T J), Nielsen's damping
+    update from the gain ratio (H. B. Nielsen, IMM-REP-1999-05, DTU). A row stops when a step
+    lowers its SSR by less than ``ftol`` of it, or when no step helps. With ``merge`` > 0 a row
+    coming within ``merge`` (in every ln q) of a better one is dropped as a duplicate. Returns q,
+    SSR, amplitudes (K, 2) and the converged flags."""
+    log_t = _log_times(t)
+    lo, hi = bounds
+    q = np.clip(q0, lo, hi)
+    ssr, amp, r, J = _projection(q, t, log_t, y, jac=True)
+    k = q.shape[0]
+    lam, nu = np.full(k, 1e-3), np.full(k, 2.0)
+    done = ~np.isfinite(ssr)
+    converged = np.zeros(k, dtype=bool)
+    floor = 1e-28 * float(y @ y)
+    for _ in range(max_iter):
+        act = np.flatnonzero(~done)
+        if act.size == 0:
+            break
+        Ja, ra = J[act], r[act]
+        jtj = Ja @ Ja.transpose(0, 2, 1)
+        grad = (Ja @ ra[:, :, None])[:, :, 0]
+        diag = np.einsum("kii->ki", jtj)
+        diag = diag + 1e-12 * diag.max(axis=1, keepdims=True) + 1e-300
+        lhs = jtj + (lam[act, None] * diag)[:, :, None] * np.eye(4)
+        try:
+            step = np.linalg.solve(lhs, -grad[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:
+            step = -grad / diag
+        step = np.where(np.isfinite(step), step, 0.0)
+        q_new = np.clip(q[act] + step, lo, hi)
+        step = q_new - q[act]
+        pred = -(2.0 * np.einsum("ki,ki->k", grad, step))
+        pred -= np.einsum("ki,kij,kj->k", step, jtj, step)
+        ssr_new, amp_new, r_new, J_new = _projection(q_new, t, log_t, y, jac=True)
+        gain = ssr[act] - ssr_new
+        ok = np.isfinite(ssr_new) & (gain > 0.0)
+        rho = np.where(ok & (pred > 0.0), gain / np.where(pred > 0.0, pred, 1.0), 0.0)
+        small = ok & ((gain <= ftol * ssr[act]) | (ssr_new <= floor))
+        stalled = ~ok & ((lam[act] > 1e12) | (np.abs(step).max(axis=1) < 1e-14))
+        idx = act[ok]
+        q[idx], ssr[idx], amp[idx] = q_new[ok], ssr_new[ok], amp_new[ok]
+        r[idx], J[idx] = r_new[ok], J_new[ok]
+        shrink = np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.minimum(rho, 1.0) - 1.0) ** 3)
+        lam[act] = np.where(ok, np.maximum(lam[act] * shrink, 1e-12), lam[act] * nu[act])
+        nu[act] = np.where(ok, 2.0, nu[act] * 2.0)
+        stop = act[small | stalled]
+        converged[stop] = True
+        done[stop] = True
+        if merge > 0.0 and act.size > 1:
+            act = np.flatnonzero(~done)
+            near = np.abs(q[act, None, :] - q[None, act, :]).max(axis=2) < merge
+            worse = ssr[act][:, None] > ssr[act][None, :]
+            done[act[np.any(near & worse, axis=1)]] = True
+    return q, ssr, amp, converged
+
+
+def _grid_starts(t: np.ndarray, y: np.ndarray, keep: int) -> np.ndarray:
+    """q = ln(tr, p, td, tc) (rows) of the best grid point of each (tr, tc) pair, best first."""
     span = max(float(t[-1]), 1e-12)
-    rise_c = -np.expm1(-t[None, :] / (span * _TC[:, None]))  # (n_tc, N)
-    s22 = np.einsum("ij,ij->i", rise_c, rise_c)
-    r2 = rise_c @ y
-    yy = float(y @ y)
-    best: dict[tuple[int, int], tuple[float, np.ndarray]] = {}
-    for i_tr, tr in enumerate(span * _TR):
-        for p in _P:
-            rise = stress_rise(t, tr, p)
-            for td in span * _TD:
-                f1 = rise * np.exp(-t / td)
-                s11, r1 = f1 @ f1, f1 @ y
-                s12 = rise_c @ f1
-                det = s11 * s22 - s12**2
-                ok = np.abs(det) > 1e-12 * (s11 * s22 + 1e-300)
-                A = np.where(ok, (r1 * s22 - s12 * r2) / np.where(ok, det, 1.0), 0.0)
-                C = np.where(ok, (s11 * r2 - s12 * r1) / np.where(ok, det, 1.0), 0.0)
-                # SSR = y.y - 2 (A r1 + C r2) + A^2 s11 + 2 A C s12 + C^2 s22
-                ssr = yy - 2 * (A * r1 + C * r2) + A**2 * s11 + 2 * A * C * s12 + C**2 * s22
-                for i_tc in range(_TC.size):
-                    key = (i_tr, i_tc)
-                    if key not in best or ssr[i_tc] < best[key][0]:
-                        best[key] = (float(ssr[i_tc]), np.array([tr, p, td, span * _TC[i_tc]]))
-    ranked = sorted(best.values(), key=lambda item: item[0])
-    return [q for _, q in ranked[:keep]]
+    tr, p, td = np.meshgrid(span * _TR, _P, span * _TD, indexing="ij")  # (n_tr, n_p, n_td)
+    q1 = np.log(np.stack((tr.ravel(), p.ravel(), td.ravel()), axis=1))
+    q = np.column_stack((q1, np.zeros(q1.shape[0])))
+    b1 = _bases(q, t, _log_times(t))[4]  # (n_tr n_p n_td, N)
+    b2 = -np.expm1(-t[None, :] / (span * _TC[:, None]))  # (n_tc, N)
+    g11, r1 = (b1 * b1).sum(1)[:, None], (b1 @ y)[:, None]
+    g12 = b1 @ b2.T
+    g22, r2 = (b2 * b2).sum(1)[None, :], (b2 @ y)[None, :]
+    A, C = _solve2(g11, g12, g22, r1, r2)
+    ssr = float(y @ y) - 2 * (A * r1 + C * r2) + A * A * g11 + 2 * A * C * g12 + C * C * g22
+    ssr = np.where(np.isfinite(ssr), ssr, np.inf).reshape(_TR.size, _P.size * _TD.size, _TC.size)
+    inner = ssr.argmin(axis=1)  # best (p, td) for each (tr, tc)
+    pair_ssr = np.take_along_axis(ssr, inner[:, None, :], axis=1)[:, 0, :]
+    order = np.argsort(pair_ssr, axis=None)[:keep]
+    i_tr, i_tc = np.unravel_index(order, pair_ssr.shape)
+    rows = i_tr * (_P.size * _TD.size) + inner[i_tr, i_tc]
+    return np.column_stack((q1[rows], np.log(span * _TC[i_tc])))
 
 
-def _vp_residual(log_q: np.ndarray, t: np.ndarray, y: np.ndarray) -> np.ndarray:
-    tr, p, td, tc = np.exp(log_q)
-    b1 = stress_rise(t, tr, p) * np.exp(-t / td)
-    b2 = -np.expm1(-t / tc)
-    A, C = _linear_amplitudes(b1, b2, y)
-    return A * b1 + C * b2 - y
+def _resampled(t: np.ndarray, y: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    if t.size <= n:
+        return t, y
+    ts = np.linspace(t[0], t[-1], n)
+    return ts, np.interp(ts, t, y)
 
 
-def _vp_search(
-    t: np.ndarray, y: np.ndarray, q0: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]
-) -> tuple[float, np.ndarray] | None:
-    """Variable-projection search from q0 = (tr, p, td, tc); returns (SSR, full coefficients)."""
-    try:
-        with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-            res = least_squares(
-                _vp_residual, np.log(q0), args=(t, y), bounds=bounds, max_nfev=VP_MAX_NFEV
-            )
-    except FIT_ERRORS:
+def _distinct(q: np.ndarray, ssr: np.ndarray, keep: int) -> np.ndarray:
+    """Indices of the ``keep`` best rows of q (by SSR) that differ by more than 1e-3 in ln q."""
+    chosen: list[int] = []
+    for i in np.argsort(ssr):
+        if not np.isfinite(ssr[i]):
+            break
+        if all(np.abs(q[i] - q[j]).max() > 1e-3 for j in chosen):
+            chosen.append(int(i))
+        if len(chosen) == keep:
+            break
+    return np.array(chosen, dtype=int)
+
+
+def _covariance(t: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray | None:
+    """``s^2 pinv(J^T J)`` in (A, tr, p, td, C, tc), J analytic; None where not finite."""
+    A, tr, p, td, C, tc = theta
+    q = np.log(np.array([[tr, p, td, tc]]))
+    _, z, s, x, b1, ec = (a[0] for a in _bases(q, t, _log_times(t)))
+    g = b1 * (1.0 - s)
+    cols = np.stack((b1, -A * p * g, A * z * g, A * b1 * x[0], 1.0 - ec, -C * ec * x[1]), 1)
+    cols = cols / np.array([1.0, tr, p, td, 1.0, tc])  # d f / d (A, tr, p, td, C, tc)
+    norm = np.sqrt((cols * cols).sum(0))
+    if not (np.all(np.isfinite(cols)) and np.all(norm > 0.0)):
         return None
-    if not np.all(np.isfinite(res.x)):
-        return None
-    tr, p, td, tc = np.exp(np.clip(res.x, -700.0, 700.0))
-    b1 = stress_rise(t, tr, p) * np.exp(-t / td)
-    A, C = _linear_amplitudes(b1, -np.expm1(-t / tc), y)
-    return 2.0 * float(res.cost), np.array([A, tr, p, td, C, tc])
+    _, sv, vt = np.linalg.svd(cols / norm, full_matrices=False)
+    keep = sv > np.finfo(float).eps * max(cols.shape) * sv[0]
+    vt = vt[keep]
+    res = stress_form(t, *theta) - y
+    cov = (vt.T / sv[keep] ** 2) @ vt / np.outer(norm, norm) * (res @ res) / (t.size - 6)
+    return cov if np.all(np.isfinite(cov)) else None
 
 
 def fit_stress(t_us: np.ndarray, s_mpa: np.ndarray) -> dict[str, Any]:
@@ -116,39 +251,42 @@ def fit_stress(t_us: np.ndarray, s_mpa: np.ndarray) -> dict[str, Any]:
     if reason:
         out["message"] = reason
         return out
+    with np.errstate(all="ignore"):  # overflow, underflow and 0/0 are handled where they arise
+        return _fit(t, y, out)
+
+
+def _fit(t: np.ndarray, y: np.ndarray, out: dict[str, Any]) -> dict[str, Any]:
     span = max(float(t[-1]), 1e-12)
-    lower = np.array([-np.inf, 1e-6 * span, 0.05, 1e-4 * span, -np.inf, 1e-4 * span])
-    upper = np.array([np.inf, 100.0 * span, 200.0, 1e4 * span, np.inf, 1e4 * span])
-    stride = max(1, t.size // 500)
-    ts, ys = t[::stride], y[::stride]
-    nonlinear = [1, 2, 3, 5]
-    log_bounds = (np.log(lower[nonlinear]), np.log(upper[nonlinear]))
+    lower = np.log([1e-6 * span, 0.05, 1e-4 * span, 1e-4 * span])
+    upper = np.log([100.0 * span, 200.0, 1e4 * span, 1e4 * span])
+    scale = float(np.max(np.abs(y)))  # the search runs on y / scale
+    yn = y / scale
+    ts, ys = _resampled(t, yn, SEARCH_POINTS)
     starts = _grid_starts(ts, ys, keep=VP_STARTS)
-    searches = [_vp_search(ts, ys, q0, log_bounds) for q0 in starts]
-    found = sorted((s for s in searches if s is not None), key=lambda item: item[0])
-    best: tuple[float, np.ndarray, np.ndarray] | None = None
-    last_error = "no starting point"
-    for _, p0 in found[:3]:
-        p0 = np.clip(p0, lower * (1.0 + 1e-9), upper * (1.0 - 1e-9))  # finite lower > 0
-        try:
-            with warnings.catch_warnings(), np.errstate(over="ignore", invalid="ignore"):
-                warnings.simplefilter("ignore", OptimizeWarning)
-                popt, pcov = curve_fit(
-                    stress_form, t, y, p0=p0, bounds=(lower, upper), x_scale="jac", maxfev=5000
-                )
-        except FIT_ERRORS as exc:
-            last_error = str(exc)
-            continue
-        ssr = float(np.sum((stress_form(t, *popt) - y) ** 2))
-        if np.isfinite(ssr) and (best is None or ssr < best[0]):
-            best = (ssr, popt, pcov)
-    if best is None:
-        out["message"] = f"curve_fit failed: {last_error}"
+    q, ssr, _, _ = _levenberg_marquardt(
+        starts, ts, ys, (lower, upper), SEARCH_ITER, SEARCH_FTOL, merge=MERGE
+    )
+    pick = _distinct(q, ssr, POLISH_STARTS)
+    if pick.size == 0:
+        out["message"] = "no finite starting point"
         return out
-    _, popt, pcov = best
-    cov = pcov if np.all(np.isfinite(pcov)) else None
-    out["coefficients"] = coefficients(NAMES, STRESS_UNITS, popt, cov)
-    out["r_squared"], out["rmse"] = goodness(y, stress_form(t, *popt))
-    out["converged"] = True
-    out["message"] = "ok" if cov is not None else "ok; covariance not estimable"
+    q, ssr, amp, conv = _levenberg_marquardt(q[pick], t, yn, (lower, upper), POLISH_ITER, FTOL)
+    if not np.any(np.isfinite(ssr)):
+        out["message"] = "the search ended at non-finite points"
+        return out
+    best = int(np.nanargmin(np.where(np.isfinite(ssr), ssr, np.nan)))
+    tr, p, td, tc = np.exp(q[best])
+    theta = np.array([amp[best, 0] * scale, tr, p, td, amp[best, 1] * scale, tc])
+    y_fit = stress_form(t, *theta)
+    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(y_fit))):
+        out["message"] = "the fit ended at a non-finite point"
+        return out
+    cov = _covariance(t, y, theta)
+    out["coefficients"] = coefficients(NAMES, STRESS_UNITS, theta, cov)
+    out["r_squared"], out["rmse"] = goodness(y, y_fit)
+    out["converged"] = bool(conv[best])
+    if not conv[best]:
+        out["message"] = f"iteration limit ({POLISH_ITER}) reached"
+    else:
+        out["message"] = "ok" if cov is not None else "ok; covariance not estimable"
     return out

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import secrets
 import signal
 import subprocess
 import sys
@@ -10,6 +11,10 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+import pytest
+import sqlalchemy as sa
+from sqlalchemy.engine import make_url
 
 ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
@@ -24,6 +29,62 @@ FAST = {
     "BABT_KIND_MODULES": "babt_test_kinds",
     "BABT_REUSE_RESULTS": "false",
 }
+
+
+DEFAULT_PG = "postgresql+psycopg://postgres@127.0.0.1:5432/postgres"
+pg_state: dict[str, Any] = {}
+
+
+def pg_probe() -> tuple[str | None, str | None]:
+    """(url of the test database, reason it is unavailable)."""
+    if "url" in pg_state or "reason" in pg_state:
+        return pg_state.get("url"), pg_state.get("reason")
+    given = os.environ.get("BABT_TEST_POSTGRES_URL")
+    base = make_url(given or DEFAULT_PG)
+    try:
+        admin = sa.create_engine(
+            base.set(database="postgres"),
+            isolation_level="AUTOCOMMIT",
+            connect_args={"connect_timeout": 3},
+        )
+        with admin.connect() as conn:
+            if given:
+                url = base
+            else:
+                name = f"babt_test_{os.getpid()}_{secrets.token_hex(3)}"
+                conn.exec_driver_sql(f'CREATE DATABASE "{name}"')
+                pg_state["created"] = name
+                url = base.set(database=name)
+        pg_state["admin"] = admin
+        pg_state["url"] = url.render_as_string(hide_password=False)
+    except Exception as exc:  # server not reachable: skip loudly
+        pg_state["reason"] = f"PostgreSQL at {base.host}:{base.port} unreachable: {exc}"
+    return pg_state.get("url"), pg_state.get("reason")
+
+
+def extra_pg_database(suffix: str) -> str:
+    """A further fresh database on the test server (dropped at the end); skips without one."""
+    url, reason = pg_probe()
+    if url is None:
+        pytest.skip(reason or "PostgreSQL unavailable")
+    base = make_url(url)
+    name = f"{base.database}_{suffix}_{secrets.token_hex(2)}"
+    with pg_state["admin"].connect() as conn:
+        conn.exec_driver_sql(f'CREATE DATABASE "{name}"')
+    pg_state.setdefault("extra", []).append(name)
+    return base.set(database=name).render_as_string(hide_password=False)
+
+
+def pg_cleanup() -> None:
+    """Drop the databases the tests made and close the admin engine."""
+    admin = pg_state.get("admin")
+    if admin is None:
+        return
+    names = [pg_state.get("created"), *pg_state.get("extra", [])]
+    with admin.connect() as conn:
+        for name in filter(None, names):
+            conn.exec_driver_sql(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+    admin.dispose()
 
 
 def auth(key: str) -> dict[str, str]:

@@ -15,12 +15,12 @@ from typing import Any
 import numpy as np
 import pytest
 import sqlalchemy as sa
-from solver.result import Histories
 from svc_helpers import auth
 
 from service import kinds, queue
 from service.db import Database
 from service.jobs.models import Job
+from solver.result import Histories
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER_B1 = json.loads((ROOT / "examples" / "paper_b1.json").read_text())
@@ -46,8 +46,17 @@ def test_submit_gives_202_location_and_a_queued_job(client: Any, tenant: tuple[i
     assert r.headers["location"] == f"/v1/jobs/{body['id']}"
     assert body["status"] == "queued" and body["kind"] == "simulation" and body["attempts"] == 0
     got = client.get(r.headers["location"], headers=auth(tenant[1])).json()
-    for key in ("id", "status", "progress", "stage", "created_at", "started_at", "finished_at",
-                "attempts", "error"):
+    for key in (
+        "id",
+        "status",
+        "progress",
+        "stage",
+        "created_at",
+        "started_at",
+        "finished_at",
+        "attempts",
+        "error",
+    ):
         assert key in got
     assert got["id"] == body["id"] and got["progress"] == 0.0
     problem(client.get(f"/v1/jobs/{body['id']}/result", headers=auth(tenant[1])), 409)

@@ -8,13 +8,13 @@ from datetime import timedelta
 import babt_test_kinds  # noqa: F401  (registers test.sleep and test.fanout)
 import pytest
 import sqlalchemy as sa
-from solver.errors import SolverError
 
 from service import kinds, queue
 from service.db import Database, utcnow
 from service.jobs.models import History, Job, Result
 from service.settings import Settings
 from service.worker import Worker
+from solver.errors import SolverError
 
 KINDS = ["test.sleep", "test.fanout", "test.solver_error"]
 
@@ -99,8 +99,9 @@ def test_transient_errors_are_retried_then_fail(
     assert j.error["reason"] == "RuntimeError" and "asked to fail" in j.error["message"]
 
 
-@pytest.mark.parametrize("kind, payload", [("test.sleep", {"fail": "permanent"}),
-                                           ("test.solver_error", {})])
+@pytest.mark.parametrize(
+    "kind, payload", [("test.sleep", {"fail": "permanent"}), ("test.solver_error", {})]
+)
 def test_deterministic_failures_fail_at_once(
     db: Database, settings: Settings, tenant: tuple[int, str], kind: str, payload: dict
 ) -> None:
@@ -112,7 +113,9 @@ def test_deterministic_failures_fail_at_once(
     assert j.error["reason"] in ("test_failure", "nan")
 
 
-def test_expired_lease_with_no_retries_left_is_reaped(db: Database, tenant: tuple[int, str]) -> None:
+def test_expired_lease_with_no_retries_left_is_reaped(
+    db: Database, tenant: tuple[int, str]
+) -> None:
     job_id = submit(db, tenant[0])
     for attempt in range(1, 4):
         (c,) = claim(db, f"W{attempt}")

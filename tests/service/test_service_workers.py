@@ -145,9 +145,7 @@ def test_continuations_never_block_a_single_worker(
 ) -> None:
     parents = [submit(db, tenant[0], "test.fanout", n=3) for _ in range(3)]
     start_workers(1)
-    wait_for(
-        lambda: all(job(db, p).status == "succeeded" for p in parents), 60, "three fan-outs"
-    )
+    wait_for(lambda: all(job(db, p).status == "succeeded" for p in parents), 60, "three fan-outs")
     for p in parents:
         assert queue.result_summary(db, job(db, p).result_id) == {
             "children": 3,

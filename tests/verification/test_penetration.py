@@ -179,3 +179,21 @@ def test_conoid_radius_and_load():
     assert f[10, 1] == pytest.approx(1e5 / (math.pi * 0.143**2) * R[10] * dr, rel=1e-9)
     m = np.ones(51)
     assert pn.target_mass_within(R, m, 0.0145) == pytest.approx(2.0 * math.pi * 6.0, rel=1e-12)
+
+
+def test_momentum_consistent_flux_factor():
+    """c_f = 1 in dwell on a fixed target: impulse on the target = rod momentum lost (0.5 %);
+    Tate's c_f = 1/2 passes less."""
+    impulses = []
+    for c_f in (1.0, 0.5):
+        p = _params(momentum_flux_factor=c_f, residual_length_fraction=0.2)
+        st = pn.init_penetration_state(p, 0.0104, 865.2)
+        n = 8000
+        hist = np.zeros((n, 5))
+        dt = 5e-9
+        _run_rod(st, p, 1e9, False, dt, n, hist, np.zeros(lg.N_SLOTS))
+        k = np.nonzero(hist[:, 1] > p[pn.PQ_L_MIN])[0][-1]  # last eroding step
+        lost = 0.0104 * 865.2 - p[pn.PQ_RHO_P] * p[pn.PQ_AREA] * hist[k, 1] * hist[k, 0]
+        impulses.append((hist[: k + 1, 3].sum() * dt, lost))
+    assert impulses[0][0] == pytest.approx(impulses[0][1], rel=0.005)
+    assert impulses[1][0] < 0.9 * impulses[1][1]

@@ -44,8 +44,9 @@ def _run_plate(
     fext = np.zeros((n, 2))
     mp = np.zeros(n)
     seg_out = np.zeros((n - 1, pk.N_SEG_OUT))
-    dt = tssfac * pk.plate_forces(r0, X, psi, v, vpsi, seg_state, params, 0.0, f, mp, ledger,
-                                  seg_out)
+    dt = tssfac * pk.plate_forces(
+        r0, X, psi, v, vpsi, seg_state, params, 0.0, f, mp, ledger, seg_out
+    )
     conoid_load(X[:, 0], np.interp(0.0, t_tab, force_tab), load_radius, fext)
     t = 0.0
     w_ext = 0.0
@@ -73,8 +74,7 @@ def _run_plate(
         t += dt
         f[:, :] = 0.0
         mp[:] = 0.0
-        dt_new = pk.plate_forces(r0, X, psi, v, vpsi, seg_state, params, dt, f, mp, ledger,
-                                 seg_out)
+        dt_new = pk.plate_forces(r0, X, psi, v, vpsi, seg_state, params, dt, f, mp, ledger, seg_out)
         w_ext += 0.5 * dt * np.sum(fext[:, 1] * v[:, 1])
         fext[:, :] = 0.0
         conoid_load(X[:, 0], np.interp(t, t_tab, force_tab), load_radius, fext)
@@ -220,9 +220,18 @@ def test_stable_step_scales_with_dr():
         n = mesh.n_nodes
         steps.append(
             pk.plate_forces(
-                mesh.r0, mesh.X0.copy(), np.zeros(n), np.zeros((n, 2)), np.zeros(n),
-                mesh.seg_state, params, 0.0, np.zeros((n, 2)), np.zeros(n),
-                np.zeros(lg.N_SLOTS), np.zeros((n - 1, pk.N_SEG_OUT)),
+                mesh.r0,
+                mesh.X0.copy(),
+                np.zeros(n),
+                np.zeros((n, 2)),
+                np.zeros(n),
+                mesh.seg_state,
+                params,
+                0.0,
+                np.zeros((n, 2)),
+                np.zeros(n),
+                np.zeros(lg.N_SLOTS),
+                np.zeros((n - 1, pk.N_SEG_OUT)),
             )  # fmt: skip
         )
     assert steps[1] / steps[0] == pytest.approx(0.5, rel=0.05)

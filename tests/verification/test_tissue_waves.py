@@ -116,8 +116,8 @@ def _symmetric_impact(v0, q1, q2, n=100, dz=1e-3):
 
 def test_symmetric_impact_velocity_and_stress():
     """Equal columns at 10 m/s: v/2 and rho c v/2 within 2 %; with Q1 = 1.5, Q2 = 0.06 the front
-    overshoot stays under 10 % and the plateau ripple under 1 % (bound measured: 8.1 % and
-    0.5 %); without q they are 24 % and 3.7 %, so q must at least halve the overshoot."""
+    overshoot stays under 10 % and the plateau ripple under 1 % (measured: 8.1 % and
+    0.7 %); without q they are 24 % and 5.3 %, so q must at least halve the overshoot."""
     with_q = _symmetric_impact(10.0, 1.5, 0.06)
     no_q = _symmetric_impact(10.0, 0.0, 0.0)
     assert with_q["status"] == 0

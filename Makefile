@@ -1,0 +1,44 @@
+# babt: `make run` serves the API with two workers on a local SQLite file; `make test` runs lint,
+# types and the whole test suite. Both create .venv and install the project into it first.
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+PORT ?= 8000
+DATABASE_URL ?= sqlite:///./babt.db
+export DATABASE_URL
+
+.PHONY: install run test lint format bench clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+
+$(VENV)/.installed: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $@
+
+install: $(VENV)/.installed
+
+run: install
+	@$(BIN)/babt keys create --tenant local | tee /dev/stderr | awk '{print $$NF}' > .babt_key
+	@echo "API key saved in .babt_key; serving on http://127.0.0.1:$(PORT) (Ctrl-C stops)"
+	$(BIN)/babt serve --host 127.0.0.1 --port $(PORT) --workers 2
+
+lint: install
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+
+format: install
+	$(BIN)/ruff check --fix .
+	$(BIN)/ruff format .
+
+test: lint
+	$(BIN)/pytest
+
+bench: install
+	$(BIN)/python benchmarks/bench_service.py
+
+clean:
+	rm -rf $(VENV) babt.db babt.db-wal babt.db-shm .babt_key
