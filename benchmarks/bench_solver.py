@@ -114,13 +114,19 @@ def subsystem_figures(model, repeats: int = 200) -> dict:
         for _ in range(repeats):
             fn(*args)
         dt = (time.perf_counter() - t) / repeats
-        out[name] = {"units": count, "ns_per_unit_cycle": dt / max(count, 1) * 1e9, "us_per_call": dt * 1e6}
+        out[name] = {
+            "units": count,
+            "ns_per_unit_cycle": dt / max(count, 1) * 1e9,
+            "us_per_call": dt * 1e6,
+        }
     return out
 
 
 def fresh_process(code: str, env: dict) -> tuple[float, str]:
     t = time.perf_counter()
-    res = subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True, check=True)
+    res = subprocess.run(
+        [sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True, check=True
+    )
     return time.perf_counter() - t, res.stdout.strip()
 
 
@@ -137,12 +143,16 @@ def main() -> None:
         print(f"  {k:24s} {v:.4g}" if isinstance(v, float) else f"  {k:24s} {v}")
     print("per subsystem (kernel alone, one call = one step):")
     for name, s in subs.items():
-        print(f"  {name:10s} {s['units']:6d} units  {s['ns_per_unit_cycle']:9.1f} ns/unit-cycle  {s['us_per_call']:8.1f} us/step")
+        print(
+            f"  {name:10s} {s['units']:6d} units  {s['ns_per_unit_cycle']:9.1f} ns/unit-cycle  {s['us_per_call']:8.1f} us/step"
+        )
     print("paper case, mesh_scale 0.5:")
     for k, v in fig05.items():
         print(f"  {k:24s} {v:.4g}" if isinstance(v, float) else f"  {k:24s} {v}")
     ratio = fig1["dt_first_us"] / fig05["dt_first_us"]
-    print(f"  stable step ratio dt(1)/dt(0.5) = {ratio:.2f} (2 = scales with element size; 4 would be dr^2)")
+    print(
+        f"  stable step ratio dt(1)/dt(0.5) = {ratio:.2f} (2 = scales with element size; 4 would be dr^2)"
+    )
     print(f"  time ratio 0.5/1 = {fig05['simulate_wall_s'] / fig1['simulate_wall_s']:.1f}")
 
     run = (
@@ -158,14 +168,20 @@ def main() -> None:
         wall_cached, out_cached = fresh_process(run, cold_env)
     cold, cached = json.loads(out_cold), json.loads(out_cached)
     print("start-up (fresh processes):")
-    print(f"  empty numba cache: first result after {cold['first_result_s']:.1f} s (process {wall_cold:.1f} s)")
-    print(f"  cached:            first result after {cached['first_result_s']:.2f} s (process {wall_cached:.1f} s)")
+    print(
+        f"  empty numba cache: first result after {cold['first_result_s']:.1f} s (process {wall_cold:.1f} s)"
+    )
+    print(
+        f"  cached:            first result after {cached['first_result_s']:.2f} s (process {wall_cached:.1f} s)"
+    )
     print(f"  peak memory of a paper-case process: {cached['max_rss_mb']:.0f} MB RSS")
 
     bench_c = ROOT / "benchmarks" / "bench_tissue_kernel.py"
     if bench_c.exists():
         print("tissue kernel against C (benchmarks/bench_tissue_kernel.py):")
-        res = subprocess.run([sys.executable, str(bench_c)], env=env, cwd=ROOT, capture_output=True, text=True)
+        res = subprocess.run(
+            [sys.executable, str(bench_c)], env=env, cwd=ROOT, capture_output=True, text=True
+        )
         print("  " + (res.stdout.strip() or res.stderr.strip()).replace("\n", "\n  "))
 
 

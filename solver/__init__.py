@@ -13,9 +13,9 @@ _numba_cache.configure()
 from collections.abc import Callable  # noqa: E402
 
 from . import presets  # noqa: E402
-from .errors import SolverCancelled, SolverError, SpecError
-from .result import Histories, Result
-from .spec import JobSpec, canonical_json, parse_spec, spec_sha256
+from .errors import SolverCancelled, SolverError, SpecError  # noqa: E402
+from .result import Histories, Result  # noqa: E402
+from .spec import JobSpec, canonical_json, parse_spec, spec_sha256  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -29,7 +29,11 @@ def configure() -> str:
     digest = kernels_digest()
     if current.rstrip("/").endswith(f"babt-{digest}"):
         return current
-    parent = Path(current) if current else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "babt-numba"
+    parent = (
+        Path(current)
+        if current
+        else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "babt-numba"
+    )
     folder = parent / f"babt-{digest}"
     try:
         folder.mkdir(parents=True, exist_ok=True)

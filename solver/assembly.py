@@ -14,15 +14,12 @@ import numpy as np
 
 from . import presets
 from .errors import SpecError
-from .kernels import timeloop as tl
 from .kernels import tissue_materials as tm
 from .kernels.contact import contact_stable_dt
 from .kernels.penetration import (
     init_penetration_state,
     normal_velocity,
     projectile_params,
-    PS_L,
-    PS_V,
 )
 from .plate_mesh import build_plate, equivalent_radius, plate_params
 from .site import SiteGeometry, build_geometry, mesh_edges
@@ -32,7 +29,6 @@ from .tissue_mesh import (
     back_face_nodes,
     element_centroids,
     lumped_masses,
-    new_tissue_state,
     structured_mesh,
     surface_nodes,
 )
@@ -42,7 +38,13 @@ CONTACT_PENALTY_SCALE = 0.5  # s in k = s M A / l (LS-DYNA SLSFAC-like) [A]
 CONTACT_DAMPING_RATIO = 0.1  # closing-only dashpot, fraction of critical [A]
 HOURGLASS_COEFFICIENT = 0.1  # Flanagan-Belytschko stiffness coefficient (LS-DYNA QH) [L]
 
-MODEL_IDS = {"elastic": tm.ELASTIC, "bone": tm.BONE, "cartilage": tm.CARTILAGE, "lung": tm.LUNG, "heart": tm.HEART}
+MODEL_IDS = {
+    "elastic": tm.ELASTIC,
+    "bone": tm.BONE,
+    "cartilage": tm.CARTILAGE,
+    "lung": tm.LUNG,
+    "heart": tm.HEART,
+}
 
 
 @dataclass
@@ -101,7 +103,9 @@ def build_projectile(expanded: dict[str, Any], velocity_m_s: float, obliquity_de
     ceramic = layers[0]
     cer = presets.parameters("materials", ceramic["material"])
     if "target_resistance_pa" not in cer:
-        raise SpecError("armor.layers[0].material", f"'{ceramic['material']}' is not a strike-face ceramic")
+        raise SpecError(
+            "armor.layers[0].material", f"'{ceramic['material']}' is not a strike-face ceramic"
+        )
     mass = proj["mass_g"] * 1e-3
     params = projectile_params(
         mass=mass,
@@ -126,7 +130,10 @@ def build_laminate(expanded: dict[str, Any], mesh_scale: float, clamped: bool):
     ceramic, back = layers[0], layers[-1]
     lam = presets.parameters("materials", back["material"])
     if "drawin_flow_stress_pa" not in lam:
-        raise SpecError(f"armor.layers[{len(layers) - 1}].material", f"'{back['material']}' is not a backing laminate")
+        raise SpecError(
+            f"armor.layers[{len(layers) - 1}].material",
+            f"'{back['material']}' is not a backing laminate",
+        )
     cer = presets.parameters("materials", ceramic["material"])
     h = back["thickness_mm"] * 1e-3
     params = plate_params(
@@ -146,7 +153,9 @@ def build_laminate(expanded: dict[str, Any], mesh_scale: float, clamped: bool):
     n_seg = max(8, int(math.ceil(radius / (PLATE_SEGMENT_M * mesh_scale))))
     # ceramic layers between strike face and backing add mass too (their thickness summed)
     cer_mu = sum(
-        layer["thickness_mm"] * 1e-3 * presets.parameters("materials", layer["material"])["density_kg_m3"]
+        layer["thickness_mm"]
+        * 1e-3
+        * presets.parameters("materials", layer["material"])["density_kg_m3"]
         for layer in layers[:-1]
     )
     cer_rho = cer["density_kg_m3"]
@@ -223,4 +232,10 @@ def contact_arrays(x0, conn, mat, table, mass, gap_extra_m: float):
     kc = CONTACT_PENALTY_SCALE * node_mod * area / node_depth
     cc = 2.0 * CONTACT_DAMPING_RATIO * np.sqrt(kc * mass[surf])
     gap0 = np.full(len(surf), gap_extra_m)
-    return surf.astype(np.int64), kc, cc, gap0, float(contact_stable_dt(kc, surf.astype(np.int64), mass))
+    return (
+        surf.astype(np.int64),
+        kc,
+        cc,
+        gap0,
+        float(contact_stable_dt(kc, surf.astype(np.int64), mass)),
+    )

@@ -152,11 +152,9 @@ def effects_command(argv: list[str]) -> int:
 
 def paper_command(argv: list[str]) -> int:
     """``babt paper``: the model against the paper's numbers for its three set-ups."""
-    from .paper import paper_table, format_paper_table
+    from .paper import format_paper_table, paper_table
 
-    _Parser(prog="babt paper", description="Model against the paper, side by side").parse_args(
-        argv
-    )
+    _Parser(prog="babt paper", description="Model against the paper, side by side").parse_args(argv)
     try:
         rows = paper_table()
     except SolverError as exc:

@@ -28,7 +28,7 @@ from .kernels import ledger as lg
 from .kernels import timeloop as tl
 from .kernels.penetration import PS_FORCE, PS_PHASE, PS_WORK
 from .kernels.tissue_materials import N_HIST
-from .result import Histories, Result
+from .result import Result
 from .sensors import block_probes, plate_probes, thorax_probes
 from .spec import JobSpec, expand, spec_sha256
 from .tissue_mesh import new_tissue_state
@@ -40,13 +40,19 @@ DT_COLLAPSE_FACTOR = 1.0e-3  # a step below this fraction of the first stops the
 STAGE_NAMES = ((8e-6, "stage I"), (31e-6, "stage II"), (72e-6, "stage III"), (math.inf, "stage IV"))
 TWO_PI = 2.0 * math.pi
 
-SETUPS = {"am50_right_anterior": "thorax", "free_standing_frame": "free_standing", "filling_block": "filling_block"}
+SETUPS = {
+    "am50_right_anterior": "thorax",
+    "free_standing_frame": "free_standing",
+    "filling_block": "filling_block",
+}
 
 
 def _setup_of(site_preset: str, site: dict[str, Any]) -> str:
     if site.get("body") is None:
         return "free_standing"
-    return SETUPS.get(site_preset, "thorax" if "muscle" in site.get("tissues", {}) else "filling_block")
+    return SETUPS.get(
+        site_preset, "thorax" if "muscle" in site.get("tissues", {}) else "filling_block"
+    )
 
 
 def build_shot(expanded: dict[str, Any], shot: dict[str, Any]) -> ShotModel:
@@ -64,7 +70,9 @@ def build_shot(expanded: dict[str, Any], shot: dict[str, Any]) -> ShotModel:
     probes = plate_probes()
     geom = None
     if site.get("body") is not None:
-        geom, tx0, conn, names, table, mat, elem_tissue, tmass, tfix = build_tissue(site, expanded, scale)
+        geom, tx0, conn, names, table, mat, elem_tissue, tmass, tfix = build_tissue(
+            site, expanded, scale
+        )
         surf, kc, cc, gap0, dt_c = contact_arrays(tx0, conn, mat, table, tmass, 0.0)
         probes += thorax_probes(geom, tx0, conn) if setup == "thorax" else block_probes(tx0)
         has_tissue = True
@@ -147,7 +155,9 @@ def run_shot(
     probe_index = np.array([p[2] for p in model.probes], dtype=np.int64)
     ledger_probe0 = len(model.probes)
     # energy histories ride along as extra probes
-    probe_kind = np.concatenate([probe_kind, np.full(lg.N_SLOTS, tl.PR_LEDGER, dtype=np.int64), [tl.PR_TIME_STEP]])
+    probe_kind = np.concatenate(
+        [probe_kind, np.full(lg.N_SLOTS, tl.PR_LEDGER, dtype=np.int64), [tl.PR_TIME_STEP]]
+    )
     probe_index = np.concatenate([probe_index, np.arange(lg.N_SLOTS, dtype=np.int64), [0]])
     n_pr = probe_kind.shape[0]
     out = np.zeros((n_out, n_pr))
@@ -189,12 +199,20 @@ def run_shot(
         code = tl.advance(CHUNK_STEPS, clock, *args_state)
         t = clock[tl.CL_T]
         if code == tl.RUN_TISSUE_FAILED:
-            what = {1: "inverted_element", 2: "nonfinite"}.get(int(st["status"][0]), "tissue_failed")
+            what = {1: "inverted_element", 2: "nonfinite"}.get(
+                int(st["status"][0]), "tissue_failed"
+            )
             e = int(st["status"][1])
-            tissue = model.tissue_names[int(model.elem_tissue[e])] if 0 <= e < len(model.elem_tissue) else "?"
+            tissue = (
+                model.tissue_names[int(model.elem_tissue[e])]
+                if 0 <= e < len(model.elem_tissue)
+                else "?"
+            )
             raise SolverError(what, f"tissue element {e} ({tissue}) failed", t_us=t * 1e6)
         if code == tl.RUN_NONFINITE:
-            raise SolverError("nonfinite", "NaN or Inf in the laminate or projectile state", t_us=t * 1e6)
+            raise SolverError(
+                "nonfinite", "NaN or Inf in the laminate or projectile state", t_us=t * 1e6
+            )
         dt_stable = clock[tl.CL_DT_RAW] * solver["tssfac"]
         if dt_stable < DT_COLLAPSE_FACTOR * dt_first:
             raise SolverError(

@@ -19,8 +19,13 @@ SETUP_NOTES = {
         "insert alone in a rigid frame: our reading of the paper's 3D-DIC BFD test "
         "(DIC needs a view of the back face)"
     ),
-    "filling_block": "insert on a block of the muscle-equivalent filling: our reading of the paper's indentation test",
-    "thorax": "insert on the thorax, in full contact (straps); organ responses as in the paper's FE model",
+    "filling_block": (
+        "insert on a block of the muscle-equivalent filling: our reading of the paper's "
+        "indentation test"
+    ),
+    "thorax": (
+        "insert on the thorax, in full contact (straps); organ responses as in the paper's FE model"
+    ),
 }
 
 
@@ -64,7 +69,9 @@ def energy_summary(raw: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def shot_summary(model: ShotModel, raw: dict[str, Any], hist: Histories, site_preset: str) -> dict[str, Any]:
+def shot_summary(
+    model: ShotModel, raw: dict[str, Any], hist: Histories, site_preset: str
+) -> dict[str, Any]:
     """RESULT.md's summary for one shot (provenance is added by the caller)."""
     s = summarize(hist, setup=site_preset, d0_mm=model.d0_mm)
     s["energy"] = energy_summary(raw)

@@ -46,19 +46,31 @@ def plate_probes() -> list[tuple[str, int, int]]:
     ]
 
 
-def thorax_probes(geom: SiteGeometry, x0: np.ndarray, conn: np.ndarray) -> list[tuple[str, int, int]]:
+def thorax_probes(
+    geom: SiteGeometry, x0: np.ndarray, conn: np.ndarray
+) -> list[tuple[str, int, int]]:
     """Probes of the thorax channels of RESULT.md (plus velocities for the accelerometer)."""
     out: list[tuple[str, int, int]] = []
 
     def elem(r: float, z: float) -> int:
         return element_at(x0, conn, r, z)
 
-    def layer_probes(prefix: str, band: str, tissue: str, r: float, *, front_back=True, stress=True):
+    def layer_probes(
+        prefix: str, band: str, tissue: str, r: float, *, front_back=True, stress=True
+    ):
         lay = _layer(geom, band, tissue)
         rr = max(r, AXIS_R_M)
         if front_back:
-            out.append((f"{prefix}.front.pressure", tl.PR_TISSUE_PRESSURE, elem(rr, lay.z_top_m + EPS_Z_M)))
-            out.append((f"{prefix}.back.pressure", tl.PR_TISSUE_PRESSURE, elem(rr, lay.z_bottom_m - EPS_Z_M)))
+            out.append(
+                (f"{prefix}.front.pressure", tl.PR_TISSUE_PRESSURE, elem(rr, lay.z_top_m + EPS_Z_M))
+            )
+            out.append(
+                (
+                    f"{prefix}.back.pressure",
+                    tl.PR_TISSUE_PRESSURE,
+                    elem(rr, lay.z_bottom_m - EPS_Z_M),
+                )
+            )
         if stress:
             mid = 0.5 * (lay.z_top_m + lay.z_bottom_m)
             out.append((f"{prefix}.stress", tl.PR_TISSUE_VM, elem(rr, mid)))
@@ -71,16 +83,42 @@ def thorax_probes(geom: SiteGeometry, x0: np.ndarray, conn: np.ndarray) -> list[
     out.append(("muscle.inner.disp", tl.PR_TISSUE_DISP_Z, _node_near(x0, 0.0, muscle_c.z_bottom_m)))
     # costal cartilage at the impact point; rib.stress is its element there (the paper's choice)
     lay, _ = layer_probes("costal_cartilage", "costal", "costal_cartilage", 0.0)
-    out.append(("rib.stress", tl.PR_TISSUE_VM, elem(AXIS_R_M, 0.5 * (lay.z_top_m + lay.z_bottom_m))))
-    out.append(("costal_soft.front.pressure", tl.PR_TISSUE_PRESSURE, elem(AXIS_R_M, muscle_c.z_top_m + EPS_Z_M)))
-    out.append(("costal_soft.back.pressure", tl.PR_TISSUE_PRESSURE, elem(AXIS_R_M, muscle_c.z_bottom_m - EPS_Z_M)))
+    out.append(
+        ("rib.stress", tl.PR_TISSUE_VM, elem(AXIS_R_M, 0.5 * (lay.z_top_m + lay.z_bottom_m)))
+    )
+    out.append(
+        (
+            "costal_soft.front.pressure",
+            tl.PR_TISSUE_PRESSURE,
+            elem(AXIS_R_M, muscle_c.z_top_m + EPS_Z_M),
+        )
+    )
+    out.append(
+        (
+            "costal_soft.back.pressure",
+            tl.PR_TISSUE_PRESSURE,
+            elem(AXIS_R_M, muscle_c.z_bottom_m - EPS_Z_M),
+        )
+    )
     # sternum ring
     r_st = _band_r(geom, "sternal", "mid")
     lay, node = layer_probes("sternum", "sternal", "sternum", r_st)
     out.append(("sternum.velocity", tl.PR_TISSUE_VEL_Z, node))
     muscle_s = _layer(geom, "sternal", "muscle")
-    out.append(("sternum_soft.front.pressure", tl.PR_TISSUE_PRESSURE, elem(r_st, muscle_s.z_top_m + EPS_Z_M)))
-    out.append(("sternum_soft.back.pressure", tl.PR_TISSUE_PRESSURE, elem(r_st, muscle_s.z_bottom_m - EPS_Z_M)))
+    out.append(
+        (
+            "sternum_soft.front.pressure",
+            tl.PR_TISSUE_PRESSURE,
+            elem(r_st, muscle_s.z_top_m + EPS_Z_M),
+        )
+    )
+    out.append(
+        (
+            "sternum_soft.back.pressure",
+            tl.PR_TISSUE_PRESSURE,
+            elem(r_st, muscle_s.z_bottom_m - EPS_Z_M),
+        )
+    )
     # organs: PVDF-like sensors a few mm into the organ's front
     for name, sensor in geom.sensors.items():
         if "tissue" not in sensor:

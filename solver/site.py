@@ -21,6 +21,11 @@ FINE_SIZE_M = 3.0e-3
 COARSE_SIZE_M = 7.0e-3
 FINE_RADIUS_M = 0.100
 FINE_DEPTH_M = 0.080
+# Bony layers are meshed two elements through their thickness: cortical bone's wave speed
+# (3.1 km/s) sets the explicit step, and two elements keep distinct front and back elements
+# for the sternum's pressure sensors [A].
+BONY_TISSUES = ("sternum", "ribs")
+BONY_ELEMENTS_THROUGH = 2
 
 
 @dataclass
@@ -61,7 +66,9 @@ class SiteGeometry:
         raise ValueError(f"r = {r_m} m lies outside the body")
 
 
-def build_geometry(site: dict[str, Any], params: dict[str, float], d0_mm: float | None) -> SiteGeometry:
+def build_geometry(
+    site: dict[str, Any], params: dict[str, float], d0_mm: float | None
+) -> SiteGeometry:
     """Bands and layers in metres from a site preset's ``body`` block and its parameters."""
     body = site["body"]
     radius = body["radius_mm"] * 1e-3
@@ -79,10 +86,11 @@ def build_geometry(site: dict[str, Any], params: dict[str, float], d0_mm: float 
         r_in, r_out = radius_of(spec_band["r_from"]), radius_of(spec_band["r_to"])
         if not 0.0 <= r_in < r_out <= radius:
             raise SpecError(
-                "impact_site", f"band '{spec_band['name']}' spans {r_in} to {r_out} m, not inside the body"
+                "impact_site",
+                f"band '{spec_band['name']}' spans {r_in} to {r_out} m, not inside the body",
             )
         fixed = 0.0
-        for tissue, thick in spec_band["stack"]:
+        for _tissue, thick in spec_band["stack"]:
             if thick == "d0":
                 if d0_mm is None:
                     raise SpecError("impact_site.muscle_d0_mm", "this site needs a muscle D0")
@@ -111,8 +119,17 @@ def build_geometry(site: dict[str, Any], params: dict[str, float], d0_mm: float 
     return SiteGeometry(radius, depth, bands, dict(body.get("sensors", {})))
 
 
-def _graded_edges(breaks: list[float], fine: float, coarse: float, fine_until: float) -> np.ndarray:
-    """Edges through every break, each interval cut evenly at the local target size."""
+def _graded_edges(
+    breaks: list[float],
+    fine: float,
+    coarse: float,
+    fine_until: float,
+    sized: dict[tuple[float, float], float] | None = None,
+) -> np.ndarray:
+    """Edges through every break, each interval cut evenly at the local target size.
+
+    ``sized`` gives a target size for intervals lying inside a named span (a, b).
+    """
     pts = sorted(set(round(b, 9) for b in breaks))
     edges = [pts[0]]
     for a, b in zip(pts[:-1], pts[1:], strict=True):
@@ -120,6 +137,9 @@ def _graded_edges(breaks: list[float], fine: float, coarse: float, fine_until: f
         # target size grows linearly from fine to coarse beyond fine_until
         grow = max(0.0, (mid - fine_until) / max(fine_until, 1e-9))
         size = min(coarse, fine * (1.0 + 1.5 * grow))
+        for (lo, hi), span_size in (sized or {}).items():
+            if lo - 1e-9 <= a and b <= hi + 1e-9:
+                size = max(size, span_size)
         n = max(1, int(np.ceil((b - a) / size - 1e-9)))
         edges.extend(np.linspace(a, b, n + 1)[1:].tolist())
     return np.asarray(edges)
@@ -127,12 +147,22 @@ def _graded_edges(breaks: list[float], fine: float, coarse: float, fine_until: f
 
 def mesh_edges(geom: SiteGeometry, mesh_scale: float) -> tuple[np.ndarray, np.ndarray]:
     """Radial and depth edges (m) of the structured mesh at ``mesh_scale``."""
-    r_breaks = [0.0, geom.radius_m] + [b.r_in_m for b in geom.bands] + [b.r_out_m for b in geom.bands]
+    r_breaks = (
+        [0.0, geom.radius_m] + [b.r_in_m for b in geom.bands] + [b.r_out_m for b in geom.bands]
+    )
     z_breaks = [0.0, geom.depth_m]
     for b in geom.bands:
         for layer in b.layers:
             z_breaks += [layer.z_top_m, layer.z_bottom_m]
     fine, coarse = FINE_SIZE_M * mesh_scale, COARSE_SIZE_M * mesh_scale
+    bony = {
+        (layer.z_top_m, layer.z_bottom_m): (layer.z_bottom_m - layer.z_top_m)
+        / BONY_ELEMENTS_THROUGH
+        * mesh_scale
+        for b in geom.bands
+        for layer in b.layers
+        if layer.tissue in BONY_TISSUES
+    }
     r = _graded_edges(r_breaks, fine, coarse, FINE_RADIUS_M)
-    z = _graded_edges(z_breaks, fine, coarse, FINE_DEPTH_M)
+    z = _graded_edges(z_breaks, fine, coarse, FINE_DEPTH_M, bony)
     return r, z

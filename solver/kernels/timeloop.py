@@ -267,7 +267,8 @@ def advance(
             clock[CL_DT_MIN] = dt  # the stable step, before the last step is clipped to t_end
         if t + dt > clock[CL_T_END]:
             dt = clock[CL_T_END] - t
-        # central difference with a varying step: v_{n+1/2} = v_{n-1/2} + a_n (dt_{n-1/2} + dt_{n+1/2})/2
+        # central difference with a varying step:
+        # v_{n+1/2} = v_{n-1/2} + a_n (dt_{n-1/2} + dt_{n+1/2})/2
         # (LS-DYNA Theory Manual, time integration); the first step starts from rest at half a step
         dtv = 0.5 * (clock[CL_DT] + dt)
         ke = 0.0

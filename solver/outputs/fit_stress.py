@@ -266,6 +266,7 @@ def _fit(t: np.ndarray, y: np.ndarray, out: dict[str, Any]) -> dict[str, Any]:
     q, ssr, _, _ = _levenberg_marquardt(
         starts, ts, ys, (lower, upper), SEARCH_ITER, SEARCH_FTOL, merge=MERGE
     )
+    ssr = _projection(q, t, _log_times(t), yn, jac=False)[0]  # rank the searches on all samples
     pick = _distinct(q, ssr, POLISH_STARTS)
     if pick.size == 0:
         out["message"] = "no finite starting point"

@@ -30,5 +30,3 @@ def run_cached(key: str, spec: dict):
     if key not in _CACHE:
         _CACHE[key] = simulate(parse_spec(spec))
     return _CACHE[key]
-
-

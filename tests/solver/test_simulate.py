@@ -6,13 +6,12 @@ import json
 
 import numpy as np
 import pytest
+from solver_cases import paper_spec
 
 from solver import SolverCancelled, SolverError, simulate
 from solver.channels import CHANNEL_UNITS
 from solver.model import build_shot, run_shot
 from solver.spec import expand, parse_spec
-
-from solver_cases import paper_spec
 
 
 def test_paper_case_has_every_channel_of_result_md(paper_result):

@@ -53,14 +53,27 @@ BAD = [
     ({"projectile": {"velocity_m_s": 800, "preset": "m80"}}, "projectile.preset"),
     ({"projectile": {"velocity_m_s": 800}, "armor": {"standoff_mm": 51}}, "armor.standoff_mm"),
     (
-        {"projectile": {"velocity_m_s": 800}, "armor": {"layers": [{"material": "steel", "thickness_mm": 5, "width_mm": 100, "height_mm": 100}]}},
+        {
+            "projectile": {"velocity_m_s": 800},
+            "armor": {
+                "layers": [
+                    {"material": "steel", "thickness_mm": 5, "width_mm": 100, "height_mm": 100}
+                ]
+            },
+        },
         "armor.layers[0].material",
     ),
-    ({"projectile": {"velocity_m_s": 800}, "impact_site": {"materials": {"liver": "muscle"}}}, "impact_site.materials"),
+    (
+        {"projectile": {"velocity_m_s": 800}, "impact_site": {"materials": {"liver": "muscle"}}},
+        "impact_site.materials",
+    ),
     ({"projectile": {"velocity_m_s": 800}, "effects": [{"name": "no_such_effect"}]}, "effects[0]"),
     ({"projectile": {"velocity_m_s": 800}, "solver": {"mesh_scale": 0.1}}, "solver.mesh_scale"),
     ({"projectile": {"velocity_m_s": 800}, "shots": []}, "shots"),
-    ({"projectile": {"velocity_m_s": 800}, "shots": [{"velocity_m_s": 800, "offset_x_mm": 200}]}, "(body)"),
+    (
+        {"projectile": {"velocity_m_s": 800}, "shots": [{"velocity_m_s": 800, "offset_x_mm": 200}]},
+        "(body)",
+    ),
     ({"projectile": {"velocity_m_s": 800}, "name": "x" * 201}, "name"),
     ({"armor": {}}, "projectile"),
 ]
@@ -76,9 +89,14 @@ def test_bad_specs_name_the_field(body, field):
 @pytest.mark.parametrize("literal", ["NaN", "Infinity", "-Infinity"])
 def test_nan_and_infinity_are_refused(literal):
     with pytest.raises(SpecError, match="not a JSON number"):
-        parse_spec('{"projectile": {"velocity_m_s": %s}}' % literal)
+        parse_spec(f'{{"projectile": {{"velocity_m_s": {literal}}}}}')
 
 
 def test_rib_cage_override_is_accepted():
-    spec = parse_spec({"projectile": {"velocity_m_s": 872.1}, "impact_site": {"materials": {"rib_cage": "muscle"}}})
+    spec = parse_spec(
+        {
+            "projectile": {"velocity_m_s": 872.1},
+            "impact_site": {"materials": {"rib_cage": "muscle"}},
+        }
+    )
     assert expand(spec)["impact_site"]["materials"] == {"rib_cage": "muscle"}

@@ -8,7 +8,13 @@ from __future__ import annotations
 from solver_cases import paper_spec, run_cached
 
 THICK_BACKING = [
-    {"material": "sic", "thickness_mm": 10.0, "width_mm": 200.0, "height_mm": 250.0, "tile_mm": 50.0},
+    {
+        "material": "sic",
+        "thickness_mm": 10.0,
+        "width_mm": 200.0,
+        "height_mm": 250.0,
+        "tile_mm": 50.0,
+    },
     {"material": "uhmwpe", "thickness_mm": 16.0, "width_mm": 230.0, "height_mm": 280.0},
 ]
 
@@ -43,5 +49,7 @@ def test_low_bulk_viscosity_deepens_the_lungs_negative_peak(paper_result):
 
 def test_ribs_with_muscle_stiffness_lower_the_lungs_positive_peak(paper_result):
     """The paper's Model 3: rib cage given muscle's material."""
-    soft = _peaks(run_cached("ribs_muscle", paper_spec(impact_site={"materials": {"rib_cage": "muscle"}})))
+    soft = _peaks(
+        run_cached("ribs_muscle", paper_spec(impact_site={"materials": {"rib_cage": "muscle"}}))
+    )
     assert soft["lung_max"] < _peaks(paper_result)["lung_max"]
