@@ -48,13 +48,6 @@ MODEL_IDS = {
 
 
 @dataclass
-class Probe:
-    name: str
-    kind: int
-    index: int
-
-
-@dataclass
 class ShotModel:
     """Everything one shot's time loop reads and writes."""
 
@@ -81,7 +74,7 @@ class ShotModel:
     cc: np.ndarray
     gap0: np.ndarray
     dt_contact: float
-    probes: list[Probe]
+    probes: list[tuple[str, int, int]]  # (channel, probe kind, index)
     source: np.ndarray
     geometry: SiteGeometry | None
     d0_mm: float | None

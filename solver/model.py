@@ -113,7 +113,7 @@ def build_shot(expanded: dict[str, Any], shot: dict[str, Any]) -> ShotModel:
         cc=cc,
         gap0=gap0,
         dt_contact=dt_c,
-        probes=[tl_probe for tl_probe in probes],
+        probes=probes,
         source=np.zeros((0, tl.N_SRC)),
         geometry=geom,
         d0_mm=expanded["impact_site"]["muscle_d0_mm"] if setup == "thorax" else None,

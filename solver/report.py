@@ -52,7 +52,7 @@ def energy_summary(raw: dict[str, Any]) -> dict[str, Any]:
     total = cols[:, : lg.EXTERNAL].sum(axis=1) - cols[:, lg.EXTERNAL]
     err_hist = 100.0 * np.abs(total - e0) / e0
     structure = led[lg.INTERNAL] + led[lg.VISCOUS] + led[lg.HOURGLASS] + led[lg.DRAWIN_FRICTION]
-    out = {f"{name}_j": float(led[i] * TWO_PI) for i, name in enumerate(lg.NAMES)}
+    out: dict[str, Any] = {f"{name}_j": float(led[i] * TWO_PI) for i, name in enumerate(lg.NAMES)}
     out.update(
         {
             "initial_j": float(e0 * TWO_PI),

@@ -21,8 +21,10 @@ the window's last time. ``converged`` is True when the polish met its tolerance.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
+import numba
 import numpy as np
 from scipy.special import expit
 
@@ -78,40 +80,119 @@ def _solve2(g11, g12, g22, r1, r2):
     return (r1 * g22 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
 
 
-def _projection(
-    q: np.ndarray, t: np.ndarray, log_t: np.ndarray, y: np.ndarray, jac: bool
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
-    """SSR (K,), amplitudes (K, 2), the residual ``r = A b1 + C b2 - y`` (K, N) with (A, C)
-    eliminated and, if ``jac``, its variable-projection Jacobian (K, 4, N), at each row of q.
+@numba.njit(cache=True, nogil=True)
+def _vp_normal_equations(q, t, log_t, y, ssr, amp, jtj, grad, work):  # pragma: no cover (jit)
+    """Variable projection for each row of q = ln(tr, p, td, tc) (K, 4): the amplitudes (A, C)
+    (K, 2) of the linear least squares ``y ~ A b1 + C b2`` (b1 = expit(p ln(t/tr)) exp(-t/td),
+    b2 = 1 - exp(-t/tc), Golub & Pereyra 1973), the SSR of r = A b1 + C b2 - y (K,), and the
+    Gauss-Newton normal equations ``J^T J`` (K, 4, 4) and ``J^T r`` (K, 4) of r(q).
 
-    With Phi = [b1 b2], G = Phi^T Phi and w = d(column)/dq_j, the exact Jacobian is
-    ``dr/dq_j = v - Phi G^-1 (Phi^T v + e_col (w . r))``, v = w times the column's amplitude.
+    With Phi = [b1 b2], G = Phi^T Phi and w_j = d(column)/dq_j (columns 1, 1, 1, 2 for
+    j = tr, p, td, tc), the exact Jacobian is ``J_j = c_j w_j - Phi G^-1 (c_j Phi^T w_j +
+    e_col (w_j . r))``, c_j the column's amplitude. ``work`` is (7, N) scratch.
     """
-    p, z, s, x, b1, ec = _bases(q, t, log_t)
-    phi = np.stack((b1, 1.0 - ec), axis=1)  # (K, 2, N)
-    gram = phi @ phi.transpose(0, 2, 1)
-    g11, g12, g22 = gram[:, 0, 0], gram[:, 0, 1], gram[:, 1, 1]
-    rhs = phi @ y
-    A, C = _solve2(g11, g12, g22, rhs[:, 0], rhs[:, 1])
-    amp = np.stack((A, C), axis=1)
-    r = (amp[:, None, :] @ phi)[:, 0, :] - y
-    ssr = np.einsum("kn,kn->k", r, r)
-    if not jac:
-        return ssr, amp, r, None
-    w = np.empty((q.shape[0], 4, t.size))  # d column / d q_j; columns 1, 1, 1, 2
-    g = b1 * (1.0 - s)  # d b1 / d z
-    np.multiply(-p, g, out=w[:, 0])
-    np.multiply(z, g, out=w[:, 1])
-    np.multiply(b1, x[:, 0], out=w[:, 2])
-    np.multiply(-ec, x[:, 1], out=w[:, 3])
-    v = w * amp[:, (0, 0, 0, 1), None]
-    h = v @ phi.transpose(0, 2, 1)  # (K, 4, 2)
-    wr = (w @ r[:, :, None])[:, :, 0]
-    h[:, :3, 0] += wr[:, :3]
-    h[:, 3, 1] += wr[:, 3]
-    a1, a2 = _solve2(g11[:, None], g12[:, None], g22[:, None], h[:, :, 0], h[:, :, 1])
-    J = v - np.stack((a1, a2), axis=2) @ phi
-    return ssr, amp, r, J
+    n = t.size
+    wr = np.empty(4)
+    wb1 = np.empty(4)
+    wb2 = np.empty(4)
+    c = np.empty(4)
+    al1 = np.empty(4)
+    al2 = np.empty(4)
+    wj = np.empty(4)
+    for k in range(q.shape[0]):
+        ltr = q[k, 0]
+        p = math.exp(q[k, 1])
+        itd = math.exp(-q[k, 2])
+        itc = math.exp(-q[k, 3])
+        g11 = g12 = g22 = h1 = h2 = 0.0
+        for i in range(n):
+            z = max(p * (log_t[i] - ltr), _Z_MIN)
+            if z >= 0.0:
+                s = 1.0 / (1.0 + math.exp(-z))
+            else:
+                ez = math.exp(z)
+                s = ez / (1.0 + ez)
+            xd = t[i] * itd
+            xc = t[i] * itc
+            b1 = s * math.exp(-xd)
+            b2 = -math.expm1(-xc)
+            work[0, i] = b1
+            work[1, i] = b2
+            work[2, i] = z
+            work[3, i] = s
+            work[4, i] = xd
+            work[5, i] = xc
+            g11 += b1 * b1
+            g12 += b1 * b2
+            g22 += b2 * b2
+            h1 += b1 * y[i]
+            h2 += b2 * y[i]
+        ridge = _RIDGE * (g11 + g22) + 1e-300
+        g11 += ridge
+        g22 += ridge
+        det = g11 * g22 - g12 * g12
+        A = (h1 * g22 - g12 * h2) / det
+        C = (g11 * h2 - g12 * h1) / det
+        amp[k, 0] = A
+        amp[k, 1] = C
+        c[0] = c[1] = c[2] = A
+        c[3] = C
+        acc = 0.0
+        wr[:] = 0.0
+        wb1[:] = 0.0
+        wb2[:] = 0.0
+        for i in range(n):
+            b1 = work[0, i]
+            b2 = work[1, i]
+            r = A * b1 + C * b2 - y[i]
+            work[6, i] = r
+            acc += r * r
+            g = b1 * (1.0 - work[3, i])
+            wj[0] = -p * g
+            wj[1] = work[2, i] * g
+            wj[2] = b1 * work[4, i]
+            wj[3] = -(1.0 - b2) * work[5, i]
+            for j in range(4):
+                wr[j] += wj[j] * r
+                wb1[j] += wj[j] * b1
+                wb2[j] += wj[j] * b2
+        ssr[k] = acc
+        for j in range(4):
+            u1 = c[j] * wb1[j] + (wr[j] if j < 3 else 0.0)
+            u2 = c[j] * wb2[j] + (wr[j] if j == 3 else 0.0)
+            al1[j] = (u1 * g22 - g12 * u2) / det
+            al2[j] = (g11 * u2 - g12 * u1) / det
+        jtj[k] = 0.0
+        grad[k] = 0.0
+        for i in range(n):
+            b1 = work[0, i]
+            b2 = work[1, i]
+            r = work[6, i]
+            g = b1 * (1.0 - work[3, i])
+            wj[0] = -p * g
+            wj[1] = work[2, i] * g
+            wj[2] = b1 * work[4, i]
+            wj[3] = -(1.0 - b2) * work[5, i]
+            for j in range(4):
+                wj[j] = c[j] * wj[j] - al1[j] * b1 - al2[j] * b2  # J_j at sample i
+            for j in range(4):
+                grad[k, j] += wj[j] * r
+                for m in range(j, 4):
+                    jtj[k, j, m] += wj[j] * wj[m]
+        for j in range(4):
+            for m in range(j):
+                jtj[k, j, m] = jtj[k, m, j]
+
+
+def _projection(
+    q: np.ndarray, t: np.ndarray, log_t: np.ndarray, y: np.ndarray, work: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """SSR (K,), amplitudes (K, 2), J^T J (K, 4, 4) and J^T r (K, 4) at each row of q."""
+    k = q.shape[0]
+    ssr, amp = np.empty(k), np.empty((k, 2))
+    jtj, grad = np.empty((k, 4, 4)), np.empty((k, 4))
+    _vp_normal_equations(np.ascontiguousarray(q), t, log_t, y, ssr, amp, jtj, grad, work)
+    return ssr, amp, jtj, grad
 
 
 def _levenberg_marquardt(
@@ -132,7 +213,8 @@ def _levenberg_marquardt(
     log_t = _log_times(t)
     lo, hi = bounds
     q = np.clip(q0, lo, hi)
-    ssr, amp, r, J = _projection(q, t, log_t, y, jac=True)
+    work = np.empty((7, t.size))
+    ssr, amp, jtj_all, grad_all = _projection(q, t, log_t, y, work)
     k = q.shape[0]
     lam, nu = np.full(k, 1e-3), np.full(k, 2.0)
     done = ~np.isfinite(ssr)
@@ -142,9 +224,7 @@ def _levenberg_marquardt(
         act = np.flatnonzero(~done)
         if act.size == 0:
             break
-        Ja, ra = J[act], r[act]
-        jtj = Ja @ Ja.transpose(0, 2, 1)
-        grad = (Ja @ ra[:, :, None])[:, :, 0]
+        jtj, grad = jtj_all[act], grad_all[act]
         diag = np.einsum("kii->ki", jtj)
         diag = diag + 1e-12 * diag.max(axis=1, keepdims=True) + 1e-300
         lhs = jtj + (lam[act, None] * diag)[:, :, None] * np.eye(4)
@@ -157,7 +237,7 @@ def _levenberg_marquardt(
         step = q_new - q[act]
         pred = -(2.0 * np.einsum("ki,ki->k", grad, step))
         pred -= np.einsum("ki,kij,kj->k", step, jtj, step)
-        ssr_new, amp_new, r_new, J_new = _projection(q_new, t, log_t, y, jac=True)
+        ssr_new, amp_new, jtj_new, grad_new = _projection(q_new, t, log_t, y, work)
         gain = ssr[act] - ssr_new
         ok = np.isfinite(ssr_new) & (gain > 0.0)
         rho = np.where(ok & (pred > 0.0), gain / np.where(pred > 0.0, pred, 1.0), 0.0)
@@ -165,7 +245,7 @@ def _levenberg_marquardt(
         stalled = ~ok & ((lam[act] > 1e12) | (np.abs(step).max(axis=1) < 1e-14))
         idx = act[ok]
         q[idx], ssr[idx], amp[idx] = q_new[ok], ssr_new[ok], amp_new[ok]
-        r[idx], J[idx] = r_new[ok], J_new[ok]
+        jtj_all[idx], grad_all[idx] = jtj_new[ok], grad_new[ok]
         shrink = np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.minimum(rho, 1.0) - 1.0) ** 3)
         lam[act] = np.where(ok, np.maximum(lam[act] * shrink, 1e-12), lam[act] * nu[act])
         nu[act] = np.where(ok, 2.0, nu[act] * 2.0)
@@ -266,7 +346,7 @@ def _fit(t: np.ndarray, y: np.ndarray, out: dict[str, Any]) -> dict[str, Any]:
     q, ssr, _, _ = _levenberg_marquardt(
         starts, ts, ys, (lower, upper), SEARCH_ITER, SEARCH_FTOL, merge=MERGE
     )
-    ssr = _projection(q, t, _log_times(t), yn, jac=False)[0]  # rank the searches on all samples
+    ssr = _projection(q, t, _log_times(t), yn, np.empty((7, t.size)))[0]  # rank on all samples
     pick = _distinct(q, ssr, POLISH_STARTS)
     if pick.size == 0:
         out["message"] = "no finite starting point"
