@@ -161,13 +161,19 @@ def main() -> None:
         "print(json.dumps({'first_result_s': time.perf_counter()-t, "
         "'max_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss/1024}))"
     )
+    start = (
+        "import json,time; t=time.perf_counter(); import solver; solver.warm_up(); "
+        "print(json.dumps({'ready_s': time.perf_counter()-t}))"
+    )
     env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_NUM_THREADS="1")
     with tempfile.TemporaryDirectory() as cache:
         cold_env = dict(env, NUMBA_CACHE_DIR=cache)
         wall_cold, out_cold = fresh_process(run, cold_env)
         wall_cached, out_cached = fresh_process(run, cold_env)
+        _, out_ready = fresh_process(start, cold_env)
     cold, cached = json.loads(out_cold), json.loads(out_cached)
     print("start-up (fresh processes):")
+    print(f"  cached start (import + warm_up, kernels ready): {json.loads(out_ready)['ready_s']:.2f} s")
     print(
         f"  empty numba cache: first result after {cold['first_result_s']:.1f} s (process {wall_cold:.1f} s)"
     )

@@ -80,119 +80,152 @@ def _solve2(g11, g12, g22, r1, r2):
     return (r1 * g22 - g12 * r2) / det, (g11 * r2 - g12 * r1) / det
 
 
-@numba.njit(cache=True, nogil=True)
-def _vp_normal_equations(q, t, log_t, y, ssr, amp, jtj, grad, work):  # pragma: no cover (jit)
-    """Variable projection for each row of q = ln(tr, p, td, tc) (K, 4): the amplitudes (A, C)
-    (K, 2) of the linear least squares ``y ~ A b1 + C b2`` (b1 = expit(p ln(t/tr)) exp(-t/td),
-    b2 = 1 - exp(-t/tc), Golub & Pereyra 1973), the SSR of r = A b1 + C b2 - y (K,), and the
-    Gauss-Newton normal equations ``J^T J`` (K, 4, 4) and ``J^T r`` (K, 4) of r(q).
+_jit = numba.njit(cache=True, nogil=True)
+
+
+@_jit
+def _vp_row(q, t, log_t, y, work, amp, jtj, grad):  # pragma: no cover (compiled)
+    """Variable projection at q = ln(tr, p, td, tc) (4,) (Golub & Pereyra 1973): the amplitudes
+    ``amp`` = (A, C) of the linear least squares ``y ~ A b1 + C b2``, b1 = expit(p ln(t/tr))
+    exp(-t/td), b2 = 1 - exp(-t/tc); the Gauss-Newton ``jtj`` = J^T J (4, 4) and ``grad`` =
+    J^T r (4,) of r(q) = A b1 + C b2 - y; returns the SSR. ``work`` is (7, N) scratch.
 
     With Phi = [b1 b2], G = Phi^T Phi and w_j = d(column)/dq_j (columns 1, 1, 1, 2 for
     j = tr, p, td, tc), the exact Jacobian is ``J_j = c_j w_j - Phi G^-1 (c_j Phi^T w_j +
-    e_col (w_j . r))``, c_j the column's amplitude. ``work`` is (7, N) scratch.
+    e_col (w_j . r))``, c_j the column's amplitude.
     """
     n = t.size
-    wr = np.empty(4)
-    wb1 = np.empty(4)
-    wb2 = np.empty(4)
-    c = np.empty(4)
-    al1 = np.empty(4)
-    al2 = np.empty(4)
-    wj = np.empty(4)
-    for k in range(q.shape[0]):
-        ltr = q[k, 0]
-        p = math.exp(q[k, 1])
-        itd = math.exp(-q[k, 2])
-        itc = math.exp(-q[k, 3])
-        g11 = g12 = g22 = h1 = h2 = 0.0
-        for i in range(n):
-            z = max(p * (log_t[i] - ltr), _Z_MIN)
-            if z >= 0.0:
-                s = 1.0 / (1.0 + math.exp(-z))
+    ltr, p, itd, itc = q[0], math.exp(q[1]), math.exp(-q[2]), math.exp(-q[3])
+    g11 = g12 = g22 = h1 = h2 = 0.0
+    for i in range(n):
+        z = max(p * (log_t[i] - ltr), _Z_MIN)
+        if z >= 0.0:
+            s = 1.0 / (1.0 + math.exp(-z))
+        else:
+            ez = math.exp(z)
+            s = ez / (1.0 + ez)
+        xd, xc = t[i] * itd, t[i] * itc
+        b1 = s * math.exp(-xd)
+        b2 = -math.expm1(-xc)
+        work[0, i], work[1, i], work[2, i], work[3, i] = b1, b2, z, s
+        work[4, i], work[5, i] = xd, xc
+        g11 += b1 * b1
+        g12 += b1 * b2
+        g22 += b2 * b2
+        h1 += b1 * y[i]
+        h2 += b2 * y[i]
+    ridge = _RIDGE * (g11 + g22) + 1e-300
+    g11 += ridge
+    g22 += ridge
+    det = g11 * g22 - g12 * g12
+    A = (h1 * g22 - g12 * h2) / det
+    C = (g11 * h2 - g12 * h1) / det
+    amp[0], amp[1] = A, C
+    c = (A, A, A, C)
+    ssr = 0.0
+    wr = [0.0, 0.0, 0.0, 0.0]
+    wb1 = [0.0, 0.0, 0.0, 0.0]
+    wb2 = [0.0, 0.0, 0.0, 0.0]
+    for i in range(n):
+        b1, b2 = work[0, i], work[1, i]
+        r = A * b1 + C * b2 - y[i]
+        work[6, i] = r
+        ssr += r * r
+        g = b1 * (1.0 - work[3, i])
+        w = (-p * g, work[2, i] * g, b1 * work[4, i], (b2 - 1.0) * work[5, i])
+        for j in range(4):
+            wr[j] += w[j] * r
+            wb1[j] += w[j] * b1
+            wb2[j] += w[j] * b2
+    al1 = [0.0, 0.0, 0.0, 0.0]
+    al2 = [0.0, 0.0, 0.0, 0.0]
+    for j in range(4):
+        u1 = c[j] * wb1[j] + (wr[j] if j < 3 else 0.0)
+        u2 = c[j] * wb2[j] + (wr[j] if j == 3 else 0.0)
+        al1[j] = (u1 * g22 - g12 * u2) / det
+        al2[j] = (g11 * u2 - g12 * u1) / det
+    jtj[:, :] = 0.0
+    grad[:] = 0.0
+    jj = [0.0, 0.0, 0.0, 0.0]
+    for i in range(n):
+        b1, b2, r = work[0, i], work[1, i], work[6, i]
+        g = b1 * (1.0 - work[3, i])
+        w = (-p * g, work[2, i] * g, b1 * work[4, i], (b2 - 1.0) * work[5, i])
+        for j in range(4):
+            jj[j] = c[j] * w[j] - al1[j] * b1 - al2[j] * b2  # J_j at sample i
+        for j in range(4):
+            grad[j] += jj[j] * r
+            for m in range(j, 4):
+                jtj[j, m] += jj[j] * jj[m]
+    for j in range(4):
+        for m in range(j):
+            jtj[j, m] = jtj[m, j]
+    return ssr
+
+
+@_jit
+def _lm_rows(
+    q, t, log_t, y, lo, hi, max_iter, ftol, merge, ssr, amp, converged
+):  # pragma: no cover
+    """Projected Levenberg-Marquardt on the variable-projection residual from each row of q
+    (K, 4), in place: Marquardt's scaling by diag(J^T J), Nielsen's damping update from the gain
+    ratio (H. B. Nielsen, IMM-REP-1999-05, DTU, 1999). A row stops, converged, when a step lowers
+    its SSR by less than ``ftol`` of it or no step helps; with ``merge`` > 0, unconverged, when it
+    comes within ``merge`` (in every ln q) of an earlier row that ended lower."""
+    n_rows = q.shape[0]
+    work = np.empty((7, t.size))
+    jtj, grad = np.empty((4, 4)), np.empty(4)
+    jtj_new, grad_new = np.empty((4, 4)), np.empty(4)
+    amp_new = np.empty(2)
+    lhs, step, q_new = np.empty((4, 4)), np.empty(4), np.empty(4)
+    floor = 1e-28 * np.dot(y, y)
+    for k in range(n_rows):
+        for j in range(4):
+            q[k, j] = min(max(q[k, j], lo[j]), hi[j])
+        f = _vp_row(q[k], t, log_t, y, work, amp[k], jtj, grad)
+        converged[k] = False
+        lam, nu = 1e-3, 2.0
+        for _ in range(max_iter):
+            if not math.isfinite(f):
+                break
+            dmax = max(jtj[0, 0], jtj[1, 1], jtj[2, 2], jtj[3, 3])
+            lhs[:, :] = jtj
+            for j in range(4):
+                lhs[j, j] += lam * (jtj[j, j] + 1e-12 * dmax + 1e-300)
+            step[:] = np.linalg.solve(lhs, -grad)
+            for j in range(4):
+                q_new[j] = min(
+                    max(q[k, j] + (step[j] if math.isfinite(step[j]) else 0.0), lo[j]), hi[j]
+                )
+                step[j] = q_new[j] - q[k, j]
+            pred = -2.0 * np.dot(grad, step) - np.dot(step, jtj @ step)
+            f_new = _vp_row(q_new, t, log_t, y, work, amp_new, jtj_new, grad_new)
+            gain = f - f_new
+            if math.isfinite(f_new) and gain > 0.0:
+                rho = min(gain / pred, 1.0) if pred > 0.0 else 0.0
+                q[k, :] = q_new
+                amp[k, :] = amp_new
+                jtj[:, :] = jtj_new
+                grad[:] = grad_new
+                f_old, f = f, f_new
+                lam = max(lam * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-12)
+                nu = 2.0
+                if gain <= ftol * f_old or f <= floor:
+                    converged[k] = True
+                    break
             else:
-                ez = math.exp(z)
-                s = ez / (1.0 + ez)
-            xd = t[i] * itd
-            xc = t[i] * itc
-            b1 = s * math.exp(-xd)
-            b2 = -math.expm1(-xc)
-            work[0, i] = b1
-            work[1, i] = b2
-            work[2, i] = z
-            work[3, i] = s
-            work[4, i] = xd
-            work[5, i] = xc
-            g11 += b1 * b1
-            g12 += b1 * b2
-            g22 += b2 * b2
-            h1 += b1 * y[i]
-            h2 += b2 * y[i]
-        ridge = _RIDGE * (g11 + g22) + 1e-300
-        g11 += ridge
-        g22 += ridge
-        det = g11 * g22 - g12 * g12
-        A = (h1 * g22 - g12 * h2) / det
-        C = (g11 * h2 - g12 * h1) / det
-        amp[k, 0] = A
-        amp[k, 1] = C
-        c[0] = c[1] = c[2] = A
-        c[3] = C
-        acc = 0.0
-        wr[:] = 0.0
-        wb1[:] = 0.0
-        wb2[:] = 0.0
-        for i in range(n):
-            b1 = work[0, i]
-            b2 = work[1, i]
-            r = A * b1 + C * b2 - y[i]
-            work[6, i] = r
-            acc += r * r
-            g = b1 * (1.0 - work[3, i])
-            wj[0] = -p * g
-            wj[1] = work[2, i] * g
-            wj[2] = b1 * work[4, i]
-            wj[3] = -(1.0 - b2) * work[5, i]
-            for j in range(4):
-                wr[j] += wj[j] * r
-                wb1[j] += wj[j] * b1
-                wb2[j] += wj[j] * b2
-        ssr[k] = acc
-        for j in range(4):
-            u1 = c[j] * wb1[j] + (wr[j] if j < 3 else 0.0)
-            u2 = c[j] * wb2[j] + (wr[j] if j == 3 else 0.0)
-            al1[j] = (u1 * g22 - g12 * u2) / det
-            al2[j] = (g11 * u2 - g12 * u1) / det
-        jtj[k] = 0.0
-        grad[k] = 0.0
-        for i in range(n):
-            b1 = work[0, i]
-            b2 = work[1, i]
-            r = work[6, i]
-            g = b1 * (1.0 - work[3, i])
-            wj[0] = -p * g
-            wj[1] = work[2, i] * g
-            wj[2] = b1 * work[4, i]
-            wj[3] = -(1.0 - b2) * work[5, i]
-            for j in range(4):
-                wj[j] = c[j] * wj[j] - al1[j] * b1 - al2[j] * b2  # J_j at sample i
-            for j in range(4):
-                grad[k, j] += wj[j] * r
-                for m in range(j, 4):
-                    jtj[k, j, m] += wj[j] * wj[m]
-        for j in range(4):
-            for m in range(j):
-                jtj[k, j, m] = jtj[k, m, j]
-
-
-def _projection(
-    q: np.ndarray, t: np.ndarray, log_t: np.ndarray, y: np.ndarray, work: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """SSR (K,), amplitudes (K, 2), J^T J (K, 4, 4) and J^T r (K, 4) at each row of q."""
-    k = q.shape[0]
-    ssr, amp = np.empty(k), np.empty((k, 2))
-    jtj, grad = np.empty((k, 4, 4)), np.empty((k, 4))
-    _vp_normal_equations(np.ascontiguousarray(q), t, log_t, y, ssr, amp, jtj, grad, work)
-    return ssr, amp, jtj, grad
+                if lam > 1e12 or np.max(np.abs(step)) < 1e-14:
+                    converged[k] = True
+                    break
+                lam *= nu
+                nu *= 2.0
+            duplicate = False
+            for m in range(k):
+                if ssr[m] < f and np.max(np.abs(q[k] - q[m])) < merge:
+                    duplicate = True
+            if duplicate:
+                break
+        ssr[k] = f
 
 
 def _levenberg_marquardt(
@@ -204,60 +237,21 @@ def _levenberg_marquardt(
     ftol: float,
     merge: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Projected Levenberg-Marquardt on the variable-projection residual, every row of q0 (K, 4)
-    a separate problem, all in one batch: Marquardt's scaling by diag(J^T J), Nielsen's damping
-    update from the gain ratio (H. B. Nielsen, IMM-REP-1999-05, DTU). A row stops when a step
-    lowers its SSR by less than ``ftol`` of it, or when no step helps. With ``merge`` > 0 a row
-    coming within ``merge`` (in every ln q) of a better one is dropped as a duplicate. Returns q,
-    SSR, amplitudes (K, 2) and the converged flags."""
-    log_t = _log_times(t)
-    lo, hi = bounds
-    q = np.clip(q0, lo, hi)
-    work = np.empty((7, t.size))
-    ssr, amp, jtj_all, grad_all = _projection(q, t, log_t, y, work)
+    """:func:`_lm_rows` from each row of q0 (K, 4): returns q, SSR, amplitudes (K, 2) and the
+    converged flags."""
+    q = np.array(q0, dtype=float, order="C")
     k = q.shape[0]
-    lam, nu = np.full(k, 1e-3), np.full(k, 2.0)
-    done = ~np.isfinite(ssr)
-    converged = np.zeros(k, dtype=bool)
-    floor = 1e-28 * float(y @ y)
-    for _ in range(max_iter):
-        act = np.flatnonzero(~done)
-        if act.size == 0:
-            break
-        jtj, grad = jtj_all[act], grad_all[act]
-        diag = np.einsum("kii->ki", jtj)
-        diag = diag + 1e-12 * diag.max(axis=1, keepdims=True) + 1e-300
-        lhs = jtj + (lam[act, None] * diag)[:, :, None] * np.eye(4)
-        try:
-            step = np.linalg.solve(lhs, -grad[:, :, None])[:, :, 0]
-        except np.linalg.LinAlgError:
-            step = -grad / diag
-        step = np.where(np.isfinite(step), step, 0.0)
-        q_new = np.clip(q[act] + step, lo, hi)
-        step = q_new - q[act]
-        pred = -(2.0 * np.einsum("ki,ki->k", grad, step))
-        pred -= np.einsum("ki,kij,kj->k", step, jtj, step)
-        ssr_new, amp_new, jtj_new, grad_new = _projection(q_new, t, log_t, y, work)
-        gain = ssr[act] - ssr_new
-        ok = np.isfinite(ssr_new) & (gain > 0.0)
-        rho = np.where(ok & (pred > 0.0), gain / np.where(pred > 0.0, pred, 1.0), 0.0)
-        small = ok & ((gain <= ftol * ssr[act]) | (ssr_new <= floor))
-        stalled = ~ok & ((lam[act] > 1e12) | (np.abs(step).max(axis=1) < 1e-14))
-        idx = act[ok]
-        q[idx], ssr[idx], amp[idx] = q_new[ok], ssr_new[ok], amp_new[ok]
-        jtj_all[idx], grad_all[idx] = jtj_new[ok], grad_new[ok]
-        shrink = np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.minimum(rho, 1.0) - 1.0) ** 3)
-        lam[act] = np.where(ok, np.maximum(lam[act] * shrink, 1e-12), lam[act] * nu[act])
-        nu[act] = np.where(ok, 2.0, nu[act] * 2.0)
-        stop = act[small | stalled]
-        converged[stop] = True
-        done[stop] = True
-        if merge > 0.0 and act.size > 1:
-            act = np.flatnonzero(~done)
-            near = np.abs(q[act, None, :] - q[None, act, :]).max(axis=2) < merge
-            worse = ssr[act][:, None] > ssr[act][None, :]
-            done[act[np.any(near & worse, axis=1)]] = True
+    ssr, amp, converged = np.full(k, np.inf), np.zeros((k, 2)), np.zeros(k, dtype=bool)
+    lo, hi = (np.ascontiguousarray(b, dtype=float) for b in bounds)
+    y = np.ascontiguousarray(y, dtype=float)
+    t = np.ascontiguousarray(t, dtype=float)
+    _lm_rows(q, t, _log_times(t), y, lo, hi, max_iter, ftol, merge, ssr, amp, converged)
     return q, ssr, amp, converged
+
+
+def _ssr_at(q: np.ndarray, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The variable-projection SSR at each row of q."""
+    return _levenberg_marquardt(q, t, y, (np.full(4, -np.inf), np.full(4, np.inf)), 0, 0.0)[1]
 
 
 def _grid_starts(t: np.ndarray, y: np.ndarray, keep: int) -> np.ndarray:
@@ -346,7 +340,7 @@ def _fit(t: np.ndarray, y: np.ndarray, out: dict[str, Any]) -> dict[str, Any]:
     q, ssr, _, _ = _levenberg_marquardt(
         starts, ts, ys, (lower, upper), SEARCH_ITER, SEARCH_FTOL, merge=MERGE
     )
-    ssr = _projection(q, t, _log_times(t), yn, np.empty((7, t.size)))[0]  # rank on all samples
+    ssr = _ssr_at(q, t, yn)  # rank the searches on all samples
     pick = _distinct(q, ssr, POLISH_STARTS)
     if pick.size == 0:
         out["message"] = "no finite starting point"
