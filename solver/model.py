@@ -23,12 +23,13 @@ from .assembly import (
     build_tissue,
     contact_arrays,
 )
+from .effects import Effect, catalog
 from .errors import SolverCancelled, SolverError
 from .kernels import ledger as lg
 from .kernels import timeloop as tl
 from .kernels.penetration import PS_FORCE, PS_PHASE, PS_WORK
 from .kernels.tissue_materials import N_HIST
-from .result import Result
+from .result import Histories, Result
 from .sensors import block_probes, plate_probes, thorax_probes
 from .spec import JobSpec, expand, spec_sha256
 from .tissue_mesh import new_tissue_state
@@ -165,6 +166,7 @@ def run_shot(
     ch_now = np.zeros(n_pr)
     out_next = np.zeros(1, dtype=np.int64)
     clock = tl.new_clock(t_end, solver["tssfac"])
+    dt_extra = min(model.dt_contact, source_stable_dt(model))
     q1, q2 = solver["q1"], solver["q2"]
     args_state = (
         model.proj, model.proj_params, plate.r0, model.px, model.px0, ppsi, pv, pvpsi,
@@ -173,15 +175,16 @@ def run_shot(
         model.tconn, model.tmat, model.tmat_table, st["stress"], st["hist"], st["hg"], tf,
         st["elem_pressure"], st["elem_vm"], st["status"], model.surf, model.kc, model.cc,
         model.gap0, q1, q2, HOURGLASS_COEFFICIENT, ledger, ledger_n, model.source, probe_kind,
-        probe_index, ch_prev, ch_now, out, out_dt, out_next, model.dt_contact,
+        probe_index, ch_prev, ch_now, out, out_dt, out_next, dt_extra,
     )  # fmt: skip
     # initial force evaluation (dt = 0: no state change) gives the first stable step
     clock[tl.CL_DT_RAW] = tl.evaluate_forces(
-        0.0, model.proj, model.proj_params, plate.r0, model.px, ppsi, pv, pvpsi, plate.mass,
-        pseg, plate.params, pf, pfc, pm_psi, pseg_out, model.half_thickness, model.has_tissue, tx,
-        tv, model.tconn, model.tmat, model.tmat_table, st["stress"], st["hist"], st["hg"], tf,
-        st["elem_pressure"], st["elem_vm"], st["status"], model.surf, model.kc, model.cc,
-        model.gap0, q1, q2, HOURGLASS_COEFFICIENT, ledger, model.source, 0.0, model.dt_contact,
+        0.0, model.proj, model.proj_params, plate.r0, model.px, model.px0, ppsi, pv, pvpsi,
+        plate.mass, pseg, plate.params, pf, pfc, pm_psi, pseg_out, model.half_thickness,
+        model.has_tissue, tx, model.tx0, tv, model.tconn, model.tmat, model.tmat_table,
+        st["stress"], st["hist"], st["hg"], tf, st["elem_pressure"], st["elem_vm"], st["status"],
+        model.surf, model.kc, model.cc, model.gap0, q1, q2, HOURGLASS_COEFFICIENT, ledger,
+        model.source, 0.0, dt_extra,
     )  # fmt: skip
     dt_first = clock[tl.CL_DT_RAW] * solver["tssfac"]
     e0 = 0.5 * model.projectile_mass_kg * model.proj[0] ** 2 / TWO_PI
@@ -247,6 +250,21 @@ def run_shot(
     }
 
 
+def source_stable_dt(model: ShotModel) -> float:
+    """Stable step of the springs in the source table, 2 sqrt(m/k) per sprung node."""
+    dt = 1.0e30
+    for row in model.source:
+        kind, k = int(row[tl.SRC_KIND]), row[tl.SRC_AMP]
+        if kind in (3, 4) and k > 0.0:
+            m = (
+                model.plate.mass[int(row[tl.SRC_INDEX])]
+                if kind == 3
+                else model.tm[int(row[tl.SRC_INDEX])]
+            )
+            dt = min(dt, 2.0 * math.sqrt(m / k))
+    return dt
+
+
 def balance_error_pct(ledger: np.ndarray, e0: float) -> float:
     """100 |E_total - E_0 - W_ext| / E_0, with E_total the sum of the ledger's slots."""
     total = (
@@ -277,21 +295,24 @@ def simulate(
     expanded = expand(spec)
     if expanded.get("shots"):
         raise SolverError("not_supported", "shot sequences arrive with issue 7")
-    if expanded["effects"]:
-        raise SolverError("not_supported", "effects arrive with issue 6")
     shot = {
         "velocity_m_s": expanded["projectile"]["velocity_m_s"],
         "obliquity_deg": expanded["projectile"]["obliquity_deg"],
     }
+    effects = [(catalog()[e["name"]], e["params"]) for e in expanded["effects"]]
     model = build_shot(expanded, shot)
+    apply_physical_effects(model, effects)
     raw = run_shot(model, expanded["solver"], progress=progress, cancelled=cancelled)
     out_dt = expanded["solver"]["output_interval_us"] * 1e-6
     hist = shot_histories(model, raw, out_dt)
+    apply_measurement_effects(hist, effects)
     summary = shot_summary(model, raw, hist, expanded["impact_site"]["preset"])
     summary["provenance"] = {
         "solver_version": solver_version(),
         "spec_sha256": spec_sha256(spec),
-        "effects": expanded["effects"],
+        "effects": [
+            {"name": e.name, "params": params, "version": e.version} for e, params in effects
+        ],
         "element_cycles": element_cycles(model, raw["steps"]),
         "steps": raw["steps"],
         "dt_min_us": raw["dt_min_s"] * 1e6,
@@ -304,6 +325,24 @@ def simulate(
         if not np.all(np.isfinite(values)):
             raise SolverError("nonfinite", f"channel {channel} holds NaN or Inf")
     return Result(summary=summary, histories=[hist])
+
+
+def apply_physical_effects(
+    model: ShotModel, effects: list[tuple[Effect, dict[str, float]]]
+) -> None:
+    """Let each physical effect edit the shot's arrays (data only) before the time loop."""
+    for effect, params in effects:
+        if effect.apply is not None:
+            effect.apply(model, params)
+
+
+def apply_measurement_effects(
+    hist: Histories, effects: list[tuple[Effect, dict[str, float]]]
+) -> None:
+    """Let each measurement-chain effect transform the recorded channels after the run."""
+    for effect, params in effects:
+        if effect.transform is not None:
+            effect.transform(hist, params)
 
 
 def warm_up() -> None:

@@ -12,11 +12,12 @@ conserved kinetic energy for linear systems), so the ledger of an elastic run is
 second order in dt. ``ledger_n`` is the ledger at step n (kinetic energy at n with every work
 slot booked up to n), the one the probes and the guard read.
 
-Effect slot: ``source`` rows ``(kind, target, index, component, amplitude, t_on, t_off)`` add
-built-in per-step source terms (kind 0 = none, 1 = a constant nodal force on the tissue,
-2 = a constant nodal force on the laminate, both between t_on and t_off); the time function
-is data, so a new source needs no recompilation. Plugins that need a term the core lacks run
-the loop one step per call and add their own compiled term between steps (model.py).
+Effect slot: ``source`` rows ``(kind, index, component, amplitude, t_on, t_off, damping)``
+add built-in per-step source terms between t_on and t_off: kind 0 = none, 1 = a constant
+nodal force on the tissue, 2 = a constant nodal force on the laminate, 3 = a linear spring
+(stiffness ``amplitude``, dashpot ``damping``) holding a laminate degree of freedom to its
+initial position (an elastic edge restraint), 4 = the same on a tissue node. Their work is
+booked as EXTERNAL. They are data, so a new combination needs no recompilation.
 """
 
 from __future__ import annotations
@@ -75,7 +76,8 @@ SRC_COMP = 2
 SRC_AMP = 3
 SRC_T_ON = 4
 SRC_T_OFF = 5
-N_SRC = 6
+SRC_DAMP = 6
+N_SRC = 7
 
 
 @numba.njit(cache=True, nogil=True)
@@ -102,7 +104,7 @@ def _probe(kind, index, px, px0, pv, tx, tx0, tv, tp, tvm, proj, ledger, clock):
 
 
 @numba.njit(cache=True, nogil=True)
-def _apply_sources(source, t, pf, tf, has_tissue, ledger, pv, tv, dt):
+def _apply_sources(source, t, pf, tf, has_tissue, ledger, px, px0, pv, tx, tx0, tv, dt):
     for k in range(source.shape[0]):
         kind = int(source[k, SRC_KIND])
         if kind == 0 or t < source[k, SRC_T_ON] or t >= source[k, SRC_T_OFF]:
@@ -110,12 +112,21 @@ def _apply_sources(source, t, pf, tf, has_tissue, ledger, pv, tv, dt):
         i = int(source[k, SRC_INDEX])
         c = int(source[k, SRC_COMP])
         amp = source[k, SRC_AMP]
+        damp = source[k, SRC_DAMP]
         if kind == 1 and has_tissue:
             tf[i, c] += amp
             ledger[EXTERNAL] += amp * tv[i, c] * dt
         elif kind == 2:
             pf[i, c] += amp
             ledger[EXTERNAL] += amp * pv[i, c] * dt
+        elif kind == 3:
+            force = -amp * (px[i, c] - px0[i, c]) - damp * pv[i, c]
+            pf[i, c] += force
+            ledger[EXTERNAL] += force * pv[i, c] * dt
+        elif kind == 4 and has_tissue:
+            force = -amp * (tx[i, c] - tx0[i, c]) - damp * tv[i, c]
+            tf[i, c] += force
+            ledger[EXTERNAL] += force * tv[i, c] * dt
 
 
 @numba.njit(cache=True, nogil=True)
@@ -125,6 +136,7 @@ def evaluate_forces(
     proj_params,
     pr0,
     px,
+    px0,
     ppsi,
     pv,
     pvpsi,
@@ -138,6 +150,7 @@ def evaluate_forces(
     half_thickness,
     has_tissue,
     tx,
+    tx0,
     tv,
     tconn,
     tmat,
@@ -163,6 +176,8 @@ def evaluate_forces(
 ):
     """Forces at the current configuration (state updated to it); returns the raw stable step.
 
+    ``dt_contact`` bounds the step from outside the kernels (contact penalty, source springs).
+
     ``pfc`` (n, 2) receives the conoid load alone (its W column), so the driver can book the
     work the rod actually does on the laminate.
     """
@@ -184,12 +199,12 @@ def evaluate_forces(
             tx, tv, tconn, tmat, tmat_table, tstress, thist, thg, q1, q2, hg_coef, dt, tf,
             ledger, tp, tvm, tstatus,
         )  # fmt: skip
-        dt_raw = min(dt_raw, dt_t, dt_contact)
+        dt_raw = min(dt_raw, dt_t)
         contact_forces(
             px, pv, pf, half_thickness, tx, tv, tf, surf, kc, cc, gap0, dt, ledger, CONTACT
         )
-    _apply_sources(source, t, pf, tf, has_tissue, ledger, pv, tv, dt)
-    return dt_raw
+    _apply_sources(source, t, pf, tf, has_tissue, ledger, px, px0, pv, tx, tx0, tv, dt)
+    return min(dt_raw, dt_contact)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -307,8 +322,9 @@ def advance(
         t_new = t + dt
         work_est = proj[PS_WORK]
         dt_raw = evaluate_forces(
-            dt, proj, proj_params, pr0, px, ppsi, pv, pvpsi, pm, pseg, pparams, pf, pfc, pm_psi,
-            pseg_out, half_thickness, has_tissue, tx, tv, tconn, tmat, tmat_table, tstress,
+            dt, proj, proj_params, pr0, px, px0, ppsi, pv, pvpsi, pm, pseg, pparams, pf, pfc,
+            pm_psi, pseg_out, half_thickness, has_tissue, tx, tx0, tv, tconn, tmat, tmat_table,
+            tstress,
             thist, thg, tf, tp, tvm, tstatus, surf, kc, cc, gap0, q1, q2, hg_coef, ledger,
             source, t_new, dt_contact,
         )  # fmt: skip

@@ -8,16 +8,17 @@ only q is searched, on the residual of that projection.
 
 1. grid over (tr, p, td, tc) with (A, C) by the 2x2 normal equations, all points at once, on the
    window resampled uniformly to at most ``SEARCH_POINTS`` samples (linear interpolation);
-2. from the best grid point of each of the best ``VP_STARTS`` (tr, tc) pairs, a
-   Levenberg-Marquardt search over q, all starts in one batch, on the same resampled window,
-   with the analytic variable-projection Jacobian (Golub-Pereyra, full, not Kaufman's);
-3. the best ``POLISH_STARTS`` distinct searches polished by the same iteration on all samples;
-   the covariance is then ``s^2 pinv(J^T J)`` from the analytic Jacobian in all six coefficients
-   at the optimum, ``s^2 = SSR/(n - 6)`` (what ``scipy.optimize.curve_fit`` reports).
+2. from the best grid point of each of the best ``VP_STARTS`` (tr, tc) pairs, a projected
+   Levenberg-Marquardt search over q on the same resampled window, with the exact analytic
+   variable-projection Jacobian (a compiled kernel; Golub-Pereyra's, not Kaufman's shortcut);
+3. the searches ranked by their SSR on all samples, and the best ``POLISH_STARTS`` distinct ones
+   polished by the same iteration on all samples (so the reported fit is of every sample); the
+   covariance is then ``s^2 pinv(J^T J)`` from the analytic Jacobian in all six coefficients at
+   the optimum, ``s^2 = SSR/(n - 6)`` (what ``scipy.optimize.curve_fit`` reports).
 
 Bounds (projected steps): tr in [1e-6, 100] T, p in [0.05, 200], td and tc in [1e-4, 1e4] T, T
-the window's last time. ``converged`` is True when the polish met its tolerance.
-"""
+the window's last time. ``converged`` is True when the polish met its tolerance (an SSR change
+under ``FTOL``, as curve_fit's ftol) within ``POLISH_ITER`` iterations."""
 
 from __future__ import annotations
 
@@ -46,18 +47,16 @@ POLISH_STARTS = 2  # best distinct searches polished on all samples
 SEARCH_ITER = 60
 POLISH_ITER = 200
 SEARCH_FTOL = 1e-6  # the search only has to find the basin
-MERGE = 1e-2  # searches closer than this in every ln q are one
+MERGE = 1e-2  # a search coming closer than this (in every ln q) to a better one stops
+DISTINCT = 0.05  # searches polished must differ by more than this in some ln q
 FTOL = 1e-8  # stop when a step lowers the SSR by less than this fraction (as curve_fit)
-_TR = np.array([0.003, 0.01, 0.03, 0.1, 0.3])  # times the window length T
+_TR = np.array([0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 10.0])  # times the window length T
 _P = np.array([0.5, 1.0, 2.0, 4.0, 10.0, 30.0])
 _TD = np.array([0.03, 0.1, 0.3, 1.0, 3.0, 10.0])
 _TC = np.array([0.01, 0.03, 0.1, 0.3, 1.0, 3.0])
 _Z_MIN = -745.0  # expit(_Z_MIN) == 0.0: the rise at t = 0 without -inf * 0
 _RIDGE = 1e-13  # relative ridge on the 2x2 normal matrix: (A, C) stay finite for collinear bases
-
-
-def _log_times(t: np.ndarray) -> np.ndarray:
-    return np.log(t)  # -inf at t = 0; the callers run under np.errstate(all="ignore")
+# ln t is -inf at t = 0: everything below runs under np.errstate(all="ignore") (see fit_stress)
 
 
 def _bases(q: np.ndarray, t: np.ndarray, log_t: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -164,9 +163,38 @@ def _vp_row(q, t, log_t, y, work, amp, jtj, grad):  # pragma: no cover (compiled
 
 
 @_jit
-def _lm_rows(
-    q, t, log_t, y, lo, hi, max_iter, ftol, merge, ssr, amp, converged
-):  # pragma: no cover
+def _solve4(a, b, x):  # pragma: no cover (compiled)
+    """x = a^-1 b for a (4, 4) (overwritten) by Gaussian elimination with partial pivoting;
+    False when a pivot is zero or not finite."""
+    x[:] = b
+    for col in range(4):
+        piv = col
+        for row in range(col + 1, 4):
+            if abs(a[row, col]) > abs(a[piv, col]):
+                piv = row
+        if not (math.isfinite(a[piv, col]) and a[piv, col] != 0.0):
+            return False
+        if piv != col:
+            for m in range(4):
+                a[col, m], a[piv, m] = a[piv, m], a[col, m]
+            x[col], x[piv] = x[piv], x[col]
+        for row in range(col + 1, 4):
+            f = a[row, col] / a[col, col]
+            for m in range(col, 4):
+                a[row, m] -= f * a[col, m]
+            x[row] -= f * x[col]
+    for col in range(3, -1, -1):
+        for m in range(col + 1, 4):
+            x[col] -= a[col, m] * x[m]
+        x[col] /= a[col, col]
+    for m in range(4):
+        if not math.isfinite(x[m]):
+            return False
+    return True
+
+
+@_jit
+def _lm_rows(q, t, log_t, y, lo, hi, max_iter, ftol, merge, ssr, amp, converged):  # noqa
     """Projected Levenberg-Marquardt on the variable-projection residual from each row of q
     (K, 4), in place: Marquardt's scaling by diag(J^T J), Nielsen's damping update from the gain
     ratio (H. B. Nielsen, IMM-REP-1999-05, DTU, 1999). A row stops, converged, when a step lowers
@@ -192,13 +220,16 @@ def _lm_rows(
             lhs[:, :] = jtj
             for j in range(4):
                 lhs[j, j] += lam * (jtj[j, j] + 1e-12 * dmax + 1e-300)
-            step[:] = np.linalg.solve(lhs, -grad)
+            if not _solve4(lhs, grad, step):
+                break
             for j in range(4):
-                q_new[j] = min(
-                    max(q[k, j] + (step[j] if math.isfinite(step[j]) else 0.0), lo[j]), hi[j]
-                )
-                step[j] = q_new[j] - q[k, j]
-            pred = -2.0 * np.dot(grad, step) - np.dot(step, jtj @ step)
+                q_new[j] = min(max(q[k, j] - step[j], lo[j]), hi[j])
+                step[j] = q_new[j] - q[k, j]  # the projected step
+            pred = 0.0  # the SSR decrease the linear model predicts
+            for j in range(4):
+                pred -= 2.0 * grad[j] * step[j]
+                for m in range(4):
+                    pred -= step[j] * jtj[j, m] * step[m]
             f_new = _vp_row(q_new, t, log_t, y, work, amp_new, jtj_new, grad_new)
             gain = f - f_new
             if math.isfinite(f_new) and gain > 0.0:
@@ -245,7 +276,7 @@ def _levenberg_marquardt(
     lo, hi = (np.ascontiguousarray(b, dtype=float) for b in bounds)
     y = np.ascontiguousarray(y, dtype=float)
     t = np.ascontiguousarray(t, dtype=float)
-    _lm_rows(q, t, _log_times(t), y, lo, hi, max_iter, ftol, merge, ssr, amp, converged)
+    _lm_rows(q, t, np.log(t), y, lo, hi, max_iter, ftol, merge, ssr, amp, converged)
     return q, ssr, amp, converged
 
 
@@ -260,7 +291,7 @@ def _grid_starts(t: np.ndarray, y: np.ndarray, keep: int) -> np.ndarray:
     tr, p, td = np.meshgrid(span * _TR, _P, span * _TD, indexing="ij")  # (n_tr, n_p, n_td)
     q1 = np.log(np.stack((tr.ravel(), p.ravel(), td.ravel()), axis=1))
     q = np.column_stack((q1, np.zeros(q1.shape[0])))
-    b1 = _bases(q, t, _log_times(t))[4]  # (n_tr n_p n_td, N)
+    b1 = _bases(q, t, np.log(t))[4]  # (n_tr n_p n_td, N)
     b2 = -np.expm1(-t[None, :] / (span * _TC[:, None]))  # (n_tc, N)
     g11, r1 = (b1 * b1).sum(1)[:, None], (b1 @ y)[:, None]
     g12 = b1 @ b2.T
@@ -284,12 +315,13 @@ def _resampled(t: np.ndarray, y: np.ndarray, n: int) -> tuple[np.ndarray, np.nda
 
 
 def _distinct(q: np.ndarray, ssr: np.ndarray, keep: int) -> np.ndarray:
-    """Indices of the ``keep`` best rows of q (by SSR) that differ by more than 1e-3 in ln q."""
+    """Indices of the ``keep`` best rows of q (by SSR) that differ by more than ``DISTINCT`` in
+    some ln q."""
     chosen: list[int] = []
     for i in np.argsort(ssr):
         if not np.isfinite(ssr[i]):
             break
-        if all(np.abs(q[i] - q[j]).max() > 1e-3 for j in chosen):
+        if all(np.abs(q[i] - q[j]).max() > DISTINCT for j in chosen):
             chosen.append(int(i))
         if len(chosen) == keep:
             break
@@ -300,7 +332,7 @@ def _covariance(t: np.ndarray, y: np.ndarray, theta: np.ndarray) -> np.ndarray |
     """``s^2 pinv(J^T J)`` in (A, tr, p, td, C, tc), J analytic; None where not finite."""
     A, tr, p, td, C, tc = theta
     q = np.log(np.array([[tr, p, td, tc]]))
-    _, z, s, x, b1, ec = (a[0] for a in _bases(q, t, _log_times(t)))
+    _, z, s, x, b1, ec = (a[0] for a in _bases(q, t, np.log(t)))
     g = b1 * (1.0 - s)
     cols = np.stack((b1, -A * p * g, A * z * g, A * b1 * x[0], 1.0 - ec, -C * ec * x[1]), 1)
     cols = cols / np.array([1.0, tr, p, td, 1.0, tc])  # d f / d (A, tr, p, td, C, tc)

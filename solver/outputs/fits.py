@@ -7,10 +7,12 @@ channel (the paper's exact stress formula is not in the text we have; this is ou
 t is in us from the window's start, y in mm, s in MPa. The paper does not state its units, so
 only signs and orderings of its coefficients can be compared with ours.
 
-Each fit uses ``scipy.optimize.curve_fit`` from a starting point found by a grid search with the
-linear coefficients solved by least squares; standard errors are sqrt(diag(covariance)), the
-covariance scaled by the residual variance. A fit that fails reports ``converged: false`` and
-never raises.
+The displacement fit uses ``scipy.optimize.curve_fit`` from a starting point found by a grid
+search with the linear coefficients solved by least squares; the stress fit is a variable-
+projection search (:mod:`solver.outputs.fit_stress`): its start grid and searches run on the window
+resampled uniformly to at most 256 points, its final fit on all samples. Standard errors are
+sqrt(diag(covariance)), the covariance scaled by the residual variance. A fit that fails reports
+``converged: false`` and never raises.
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ from solver.outputs.stages import sample_times_us, stage_windows_us
 
 T_III_US = np.arange(0.0, 41.0, 0.2)  # stage III: 41 us long
 T_IV_US = np.arange(0.0, 1520.0, 1.0)  # stage IV: 72 to 1592 us
+T_B1_US = np.arange(0.0, 1528.0, 1.0)  # stage IV of the paper_b1 run: [72, 1600) us at 1 us
 DISP_TRUE = {"a": 0.5, "b": 0.02, "c": 0.01, "d": 0.1}
 STRESS_CASES = [
     {"A": 2.71, "tr": 40.0, "p": 3.0, "td": 306.37, "C": 1.5, "tc": 200.0},
@@ -105,3 +106,63 @@ def test_fit_channels_uses_stage_windows_units_and_clock():
         assert values(disp)[name] == pytest.approx(true, rel=1e-5)
     for name, true in STRESS_CASES[2].items():
         assert values(stress)[name] == pytest.approx(true, rel=1e-4)
+
+
+def stage_iv_like(seed: int) -> np.ndarray:
+    """A thorax-like stage IV stress (MPa): the form plus decaying ringing and noise."""
+    rng = np.random.default_rng(seed)
+    ringing = 0.3 * np.sin(2.0 * np.pi * T_B1_US / 95.0) * np.exp(-T_B1_US / 500.0)
+    return stress_form(T_B1_US, **STRESS_CASES[0]) + ringing + rng.normal(0.0, 0.05, T_B1_US.size)
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_stress_fit_of_a_realistic_noisy_curve_converges(seed):
+    y = stage_iv_like(seed)
+    assert y.size == 1528
+    fit = fit_stress(T_B1_US, y)
+    assert fit["converged"] and fit["message"] == "ok" and fit["n_points"] == 1528
+    # a least-squares optimum is no worse than the coefficients the curve was made from
+    truth_rmse = np.sqrt(np.mean((stress_form(T_B1_US, **STRESS_CASES[0]) - y) ** 2))
+    assert fit["rmse"] <= truth_rmse and fit["r_squared"] > 0.9
+    for c in fit["coefficients"].values():
+        assert c["stderr"] is not None and np.isfinite(c["stderr"]) and c["stderr"] > 0.0
+
+
+@pytest.mark.parametrize(
+    "y",
+    [
+        np.random.default_rng(5).normal(0.0, 1.0, T_IV_US.size),  # pure noise
+        np.where(T_IV_US > 300.0, 2.0, 0.0),  # a step
+        -1e9 * stress_form(T_IV_US, **STRESS_CASES[1]),  # huge, negative
+        1e-12 * stress_form(T_IV_US, **STRESS_CASES[2]),  # tiny
+    ],
+)
+def test_stress_fit_of_awkward_data_reports_and_does_not_raise(y):
+    fit = fit_stress(T_IV_US, y)
+    assert fit["message"]
+    values_ = [c["value"] for c in fit["coefficients"].values()]
+    assert all(v is None or np.isfinite(v) for v in values_)
+    if fit["converged"]:
+        assert fit["r_squared"] is not None and np.isfinite(fit["rmse"])
+
+
+def test_stress_search_jacobian_matches_finite_differences():
+    """The variable-projection gradient J^T r of the compiled kernel is half the SSR gradient
+    (central differences, step 1e-6 in ln q; agreement to 1e-5 relative)."""
+    from solver.outputs.fit_stress import _vp_row
+
+    t = T_B1_US[::6]
+    y = stage_iv_like(6)[::6]
+    work, amp, jtj, grad = np.empty((7, t.size)), np.empty(2), np.empty((4, 4)), np.empty(4)
+    with np.errstate(divide="ignore"):
+        log_t = np.log(t)
+    for q in np.log([[50.0, 2.5, 250.0, 150.0], [10.0, 30.0, 3000.0, 20.0]]):
+        _vp_row(q, t, log_t, y, work, amp, jtj, grad)
+        fd = np.empty(4)
+        for j in range(4):
+            dq = 1e-6 * np.eye(4)[j]
+            plus = _vp_row(q + dq, t, log_t, y, work, np.empty(2), np.empty((4, 4)), np.empty(4))
+            minus = _vp_row(q - dq, t, log_t, y, work, np.empty(2), np.empty((4, 4)), np.empty(4))
+            fd[j] = (plus - minus) / 4e-6
+        assert np.allclose(grad, fd, rtol=1e-5, atol=1e-7 * np.abs(fd).max())
+        assert np.all(np.linalg.eigvalsh(jtj) > -1e-9 * np.abs(jtj).max())  # J^T J is PSD
