@@ -56,8 +56,11 @@ def _setup_of(site_preset: str, site: dict[str, Any]) -> str:
     )
 
 
-def build_shot(expanded: dict[str, Any], shot: dict[str, Any]) -> ShotModel:
-    """All arrays of one shot of an expanded spec (the first shot uses the projectile block)."""
+def build_shot(
+    expanded: dict[str, Any], shot: dict[str, Any], offset_xy_m: tuple[float, float] = (0.0, 0.0)
+) -> ShotModel:
+    """All arrays of one shot of an expanded spec, axisymmetric about its own impact point;
+    ``offset_xy_m`` places the fixed sensors relative to it (shot sequences)."""
     solver = expanded["solver"]
     scale = solver["mesh_scale"]
     site_name = expanded["impact_site"]["preset"]
@@ -75,7 +78,9 @@ def build_shot(expanded: dict[str, Any], shot: dict[str, Any]) -> ShotModel:
             site, expanded, scale
         )
         surf, kc, cc, gap0, dt_c = contact_arrays(tx0, conn, mat, table, tmass, 0.0)
-        probes += thorax_probes(geom, tx0, conn) if setup == "thorax" else block_probes(tx0)
+        probes += (
+            thorax_probes(geom, tx0, conn, offset_xy_m) if setup == "thorax" else block_probes(tx0)
+        )
         has_tissue = True
     else:
         tx0 = np.zeros((4, 2))
@@ -128,6 +133,7 @@ def run_shot(
     progress: Callable[[float, str], None] | None = None,
     cancelled: Callable[[], bool] | None = None,
     progress_span: tuple[float, float] = (0.0, 1.0),
+    stage_prefix: str = "",
 ) -> dict[str, Any]:
     """Run one shot to ``t_end``; returns the raw probe table, ledger history and counters."""
     t_end = solver["t_end_us"] * 1e-6
@@ -229,7 +235,7 @@ def run_shot(
         if not math.isfinite(err) or err > ENERGY_GUARD_PCT:
             raise SolverError("energy_balance", f"energy ledger off by {err:.2f} %", t_us=t * 1e6)
         if progress is not None:
-            progress(lo + (hi - lo) * min(1.0, t / t_end), stage_name(t))
+            progress(lo + (hi - lo) * min(1.0, t / t_end), stage_prefix + stage_name(t))
         if code == tl.RUN_FINISHED:
             break
     return {
@@ -243,6 +249,7 @@ def run_shot(
         "dt_min_s": float(clock[tl.CL_DT_MIN]),
         "dt_first_s": float(dt_first),
         "plate_state": pseg,
+        "plate_x": model.px.copy(),
         "projectile": model.proj.copy(),
         "phase": float(model.proj[PS_PHASE]),
         "work_on_target_j": float(model.proj[PS_WORK]),
@@ -289,42 +296,72 @@ def simulate(
 ) -> Result:
     """Run every shot of the spec; see ``solver.simulate``."""
     from . import solver_version
-    from .report import element_cycles, shot_histories, shot_summary
+    from .report import element_cycles, group_table, shot_histories, shot_summary
+    from .sequence import finish_shot, new_memory, prepare_shot
 
     wall0 = time.perf_counter()
     expanded = expand(spec)
-    if expanded.get("shots"):
-        raise SolverError("not_supported", "shot sequences arrive with issue 7")
-    shot = {
-        "velocity_m_s": expanded["projectile"]["velocity_m_s"],
-        "obliquity_deg": expanded["projectile"]["obliquity_deg"],
-    }
+    sequence = expanded.get("shots")
+    shots = sequence or [
+        {
+            "velocity_m_s": expanded["projectile"]["velocity_m_s"],
+            "obliquity_deg": expanded["projectile"]["obliquity_deg"],
+            "offset_x_mm": 0.0,
+            "offset_y_mm": 0.0,
+        }
+    ]
     effects = [(catalog()[e["name"]], e["params"]) for e in expanded["effects"]]
-    model = build_shot(expanded, shot)
-    apply_physical_effects(model, effects)
-    raw = run_shot(model, expanded["solver"], progress=progress, cancelled=cancelled)
     out_dt = expanded["solver"]["output_interval_us"] * 1e-6
-    hist = shot_histories(model, raw, out_dt)
-    apply_measurement_effects(hist, effects)
-    summary = shot_summary(model, raw, hist, expanded["impact_site"]["preset"])
-    summary["provenance"] = {
+    memory = new_memory(expanded)
+    summaries, histories = [], []
+    cycles = steps = 0
+    dt_min = math.inf
+    n = len(shots)
+    for k, shot in enumerate(shots):
+        centre = (shot["offset_x_mm"] * 1e-3, shot["offset_y_mm"] * 1e-3)
+        model = build_shot(expanded, shot, centre)
+        carry = prepare_shot(model, memory, centre, expanded)
+        apply_physical_effects(model, effects)
+        raw = run_shot(
+            model,
+            expanded["solver"],
+            progress=progress,
+            cancelled=cancelled,
+            progress_span=(k / n, (k + 1) / n),
+            stage_prefix=f"shot {k + 1}/{n}: " if sequence else "",
+        )
+        hist = shot_histories(model, raw, out_dt)
+        apply_measurement_effects(hist, effects)
+        for channel, values in hist.channels.items():
+            if not np.all(np.isfinite(values)):
+                raise SolverError("nonfinite", f"channel {channel} holds NaN or Inf")
+        summary = shot_summary(model, raw, hist, expanded["impact_site"]["preset"])
+        if sequence:
+            summary["shot"] = {"index": k + 1, "velocity_m_s": shot["velocity_m_s"], **carry}
+        finish_shot(model, raw, memory, centre)
+        summaries.append(summary)
+        histories.append(hist)
+        cycles += element_cycles(model, raw["steps"])
+        steps += raw["steps"]
+        dt_min = min(dt_min, raw["dt_min_s"])
+    top = dict(summaries[0])
+    if sequence:
+        top["shots"] = summaries
+        top["group"] = group_table(summaries)
+    top["provenance"] = {
         "solver_version": solver_version(),
         "spec_sha256": spec_sha256(spec),
-        "effects": [
-            {"name": e.name, "params": params, "version": e.version} for e, params in effects
-        ],
-        "element_cycles": element_cycles(model, raw["steps"]),
-        "steps": raw["steps"],
-        "dt_min_us": raw["dt_min_s"] * 1e6,
+        "effects": [{"name": e.name, "params": p, "version": e.version} for e, p in effects],
+        "element_cycles": cycles,
+        "steps": steps,
+        "dt_min_us": dt_min * 1e6,
         "tissue_elements": model.n_elements,
         "laminate_segments": model.plate.n_nodes - 1,
         "fidelity": "2d_axisymmetric" if model.has_tissue else "laminate_only",
+        "shots": n,
         "wall_s": time.perf_counter() - wall0,
     }
-    for channel, values in hist.channels.items():
-        if not np.all(np.isfinite(values)):
-            raise SolverError("nonfinite", f"channel {channel} holds NaN or Inf")
-    return Result(summary=summary, histories=[hist])
+    return Result(summary=top, histories=histories)
 
 
 def apply_physical_effects(

@@ -82,3 +82,29 @@ def shot_summary(
 def element_cycles(model: ShotModel, steps: int) -> int:
     """PHYSICS.md 3: (tissue elements + laminate segments + rod degrees of freedom) x steps."""
     return int(steps * (model.n_elements + (model.plate.n_nodes - 1) + 1))
+
+
+def group_table(summaries: list[dict[str, Any]]) -> dict[str, Any]:
+    """RESULT.md ``/group``: the paper's Table 2, right-lung first and maximum peak per shot.
+
+    Variances are sample variances (n - 1 in the denominator), None for a single shot.
+    """
+    firsts = [s["peaks"].get("right_lung.pressure", {}).get("first_peak") for s in summaries]
+    maxima = [s["peaks"].get("right_lung.pressure", {}).get("max") for s in summaries]
+
+    def stats(values: list[float | None]) -> tuple[float | None, float | None]:
+        vals = np.array([v for v in values if v is not None], dtype=float)
+        if vals.size == 0:
+            return None, None
+        return float(vals.mean()), (float(vals.var(ddof=1)) if vals.size > 1 else None)
+
+    m1, v1 = stats(firsts)
+    m2, v2 = stats(maxima)
+    return {
+        "right_lung_first_peak_pa": firsts,
+        "right_lung_max_pa": maxima,
+        "first_peak_mean_pa": m1,
+        "first_peak_var_pa2": v1,
+        "max_mean_pa": m2,
+        "max_var_pa2": v2,
+    }

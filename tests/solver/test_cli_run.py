@@ -59,3 +59,17 @@ def test_effect_option_parsing():
     assert parse_effect_option("compaction") == ("compaction", {})
     with pytest.raises(SpecError):
         parse_effect_option("gap:k")
+
+
+def test_sequence_writes_one_csv_per_shot_and_the_table_to_stderr(tmp_path, capsys):
+    shots = [{"velocity_m_s": 872.1}, {"velocity_m_s": 850.0, "offset_x_mm": 60.0}]
+    spec = _write(tmp_path, paper_spec(solver={"t_end_us": 150, "mesh_scale": 2.0}, shots=shots))
+    out_csv = tmp_path / "OUT.csv"
+    assert run_command([spec, "--histories", str(out_csv)]) == 0
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert len(result["shots"]) == 2 and len(result["group"]["right_lung_max_pa"]) == 2
+    assert "right-lung first peak" in captured.err
+    assert not out_csv.exists()
+    for k in (1, 2):
+        assert "bfd" in read_measurement_csv(tmp_path / f"OUT.shot{k}.csv").channels

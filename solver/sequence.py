@@ -1,0 +1,195 @@
+"""Shot sequences on one insert and one body (issue 7): what one shot leaves for the next.
+
+Each shot is modelled axisymmetric about its own impact point (the re-centring
+approximation). What carries over is mapped by distance from the earlier impact points:
+
+- the laminate's permanent deflection and ply-failure map live on a Cartesian grid over the
+  insert's face (``InsertMemory``). After a shot, its final back-face deflection W(rho) and
+  damage D(rho) are written onto the grid cells within the laminate's radius of that shot's
+  point (damage as the maximum of old and new: ply failure is irreversible). Before the next
+  shot, the grid is averaged around circles about the new point to give the axisymmetric
+  profiles w(r) and d(r) it starts from: the laminate is rebuilt stress-free in its dented
+  shape with its damage map, and the body surface is taken to conform to the dent (the straps
+  press the insert on; soft tissue relaxes in the minutes between shots) [A];
+- the ceramic's damage by tile: the strike face is a grid of square tiles of ``tile_mm`` with
+  the first impact at a tile's centre [A]. A shot on a tile that was hit meets comminuted
+  ceramic: the target resistance falls by the material's ``comminuted_resistance_factor``
+  (so there is no dwell at these speeds) and the conoid is already formed. A shot on an
+  intact tile meets intact ceramic, its conoid cut at the tile's edges (the edge support of a
+  tiled face: the cone's base radius is capped by the distance to the nearest tile edge);
+- the tissue's compaction only when the spec names the ``compaction`` effect: each shot's
+  model carries ``info["prior_hits"]`` (distance and index of every earlier impact point),
+  which that effect reads. Sensors stay where they are (``solver/sensors.py``).
+
+Limits: a circle's average cannot hold a dent's asymmetry about the new point; the anatomy is
+re-centred with the impact point (a sternum 45 mm from the first point stays 45 mm from every
+point in the model, while the sensors are read at their true distances); residual stresses
+and the tissue's state other than compaction do not carry over.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import presets
+from .kernels import penetration as pen
+from .kernels import plate as pk
+from .plate_mesh import init_segment_state
+
+GRID_M = 2.0e-3
+N_THETA = 48
+
+
+def tile_of(x_m: float, y_m: float, tile_m: float) -> tuple[int, int]:
+    """Index of the tile holding point (x, y); the first impact (0, 0) is a tile centre [A]."""
+    return (math.floor(x_m / tile_m + 0.5), math.floor(y_m / tile_m + 0.5))
+
+
+def distance_to_tile_edge(x_m: float, y_m: float, tile_m: float) -> float:
+    """Distance from (x, y) to the nearest edge of its tile."""
+    i, j = tile_of(x_m, y_m, tile_m)
+    cx, cy = i * tile_m, j * tile_m
+    half = 0.5 * tile_m
+    return max(0.0, min(half - abs(x_m - cx), half - abs(y_m - cy)))
+
+
+@dataclass
+class InsertMemory:
+    """The insert's state between shots: deflection and damage grids, hit tiles."""
+
+    width_m: float
+    height_m: float
+    tile_m: float | None
+    x: np.ndarray = field(init=False)
+    y: np.ndarray = field(init=False)
+    deflection: np.ndarray = field(init=False)
+    damage: np.ndarray = field(init=False)
+    hit_tiles: set[tuple[int, int]] = field(default_factory=set)
+    points: list[tuple[float, float]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.x = np.arange(-0.5 * self.width_m, 0.5 * self.width_m + 1e-12, GRID_M)
+        self.y = np.arange(-0.5 * self.height_m, 0.5 * self.height_m + 1e-12, GRID_M)
+        self.deflection = np.zeros((self.y.size, self.x.size))
+        self.damage = np.zeros((self.y.size, self.x.size))
+
+    def _sample(self, grid: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+        """Bilinear values at points; outside the insert, the nearest edge value."""
+        fx = np.clip((px - self.x[0]) / GRID_M, 0.0, self.x.size - 1.000001)
+        fy = np.clip((py - self.y[0]) / GRID_M, 0.0, self.y.size - 1.000001)
+        i, j = fx.astype(int), fy.astype(int)
+        ax, ay = fx - i, fy - j
+        return (
+            grid[j, i] * (1 - ax) * (1 - ay)
+            + grid[j, i + 1] * ax * (1 - ay)
+            + grid[j + 1, i] * (1 - ax) * ay
+            + grid[j + 1, i + 1] * ax * ay
+        )
+
+    def circle_average(
+        self, grid: np.ndarray, centre: tuple[float, float], r: np.ndarray
+    ) -> np.ndarray:
+        """Average of ``grid`` around circles of radii ``r`` about ``centre``."""
+        th = np.linspace(0.0, 2.0 * math.pi, N_THETA, endpoint=False)
+        px = centre[0] + r[:, None] * np.cos(th)[None, :]
+        py = centre[1] + r[:, None] * np.sin(th)[None, :]
+        return self._sample(grid, px, py).mean(axis=1)
+
+    def record(
+        self, centre: tuple[float, float], r: np.ndarray, w: np.ndarray, d_seg: np.ndarray
+    ) -> None:
+        """Write one shot's final deflection (nodes at radii r) and damage (segments) around it."""
+        gx, gy = np.meshgrid(self.x, self.y)
+        rho = np.hypot(gx - centre[0], gy - centre[1])
+        inside = rho <= r[-1]
+        self.deflection[inside] = np.interp(rho[inside], r, w)
+        r_mid = 0.5 * (r[1:] + r[:-1])
+        new_d = np.interp(rho[inside], r_mid, d_seg)
+        self.damage[inside] = np.maximum(self.damage[inside], new_d)
+        self.points.append(centre)
+        if self.tile_m is not None:
+            self.hit_tiles.add(tile_of(centre[0], centre[1], self.tile_m))
+
+
+def new_memory(expanded: dict[str, Any]) -> InsertMemory:
+    layers = expanded["armor"]["layers"]
+    back = layers[-1]
+    tile = layers[0].get("tile_mm")
+    return InsertMemory(
+        back["width_mm"] * 1e-3, back["height_mm"] * 1e-3, tile * 1e-3 if tile else None
+    )
+
+
+def prepare_shot(
+    model: Any, memory: InsertMemory, centre: tuple[float, float], expanded: dict[str, Any]
+) -> dict[str, Any]:
+    """Give a shot's model what earlier shots left (see the module docstring); returns a log."""
+    log: dict[str, Any] = {"offset_mm": [centre[0] * 1e3, centre[1] * 1e3]}
+    model.info["flat_w0"] = model.px0[:, 1].copy()
+    plate = model.plate
+    ceramic = expanded["armor"]["layers"][0]
+    cer = presets.parameters("materials", ceramic["material"])
+    # ceramic by tile
+    if memory.tile_m is not None:
+        tile = tile_of(centre[0], centre[1], memory.tile_m)
+        hit = tile in memory.hit_tiles
+        log["tile"] = list(tile)
+        log["tile_state"] = "comminuted" if hit else "intact"
+        p = model.proj_params
+        h_c = p[pen.PQ_H_C]
+        if hit:
+            p[pen.PQ_R_T] *= cer["comminuted_resistance_factor"]
+            p[pen.PQ_CRACK_SPEED] = 1.0e12  # the cone exists already
+        else:
+            cap = max(distance_to_tile_edge(centre[0], centre[1], memory.tile_m), p[pen.PQ_RADIUS])
+            a_final = p[pen.PQ_RADIUS] + h_c * p[pen.PQ_TAN_THETA]
+            if cap < a_final:
+                tan_eff = (cap - p[pen.PQ_RADIUS]) / h_c
+                p[pen.PQ_TAN_THETA] = tan_eff
+                p[pen.PQ_COS_THETA] = 1.0 / math.sqrt(1.0 + tan_eff * tan_eff)
+                log["conoid_capped_mm"] = cap * 1e3
+    if not memory.points:
+        model.info["prior_hits"] = []
+        return log
+    # laminate: dented, damaged reference
+    r0 = plate.r0
+    w = memory.circle_average(memory.deflection, centre, r0)
+    d_nodes = memory.circle_average(memory.damage, centre, r0)
+    d_seg = 0.5 * (d_nodes[1:] + d_nodes[:-1])
+    x0 = model.px0.copy()
+    x0[:, 1] += w
+    model.px0[:, :] = x0
+    model.px[:, :] = x0
+    seg = plate.seg_state
+    mu = seg[:, pk.S_MU].copy()
+    fresh = init_segment_state(r0, x0, 0.0, 0.0, 0.0, damage=d_seg)
+    fresh[:, pk.S_MU] = mu
+    seg[:, :] = fresh
+    log["start_deflection_mm"] = float(w[0] * 1e3)
+    log["start_damage_max"] = float(d_seg.max()) if d_seg.size else 0.0
+    # the body surface conforms to the dent: no initial overlap
+    if model.has_tissue and len(model.surf):
+        r_s = model.tx0[model.surf, 0]
+        model.gap0[:] = np.interp(r_s, r0, w)
+    model.info["prior_hits"] = [
+        {"offset_m": math.hypot(centre[0] - px, centre[1] - py), "shot": k + 1}
+        for k, (px, py) in enumerate(memory.points)
+    ]
+    return log
+
+
+def finish_shot(
+    model: Any, raw: dict[str, Any], memory: InsertMemory, centre: tuple[float, float]
+) -> None:
+    """Record the shot's final deflection (from the flat insert) and damage on the grid.
+
+    The permanent set is taken as the final deflection into the body, clipped at zero: the
+    free edge's lift away from the body at t_end is elastic, and the straps press it back
+    between shots [A].
+    """
+    w_total = np.maximum(raw["plate_x"][:, 1] - model.info["flat_w0"], 0.0)
+    memory.record(centre, model.plate.r0, w_total, raw["plate_state"][:, pk.S_DMG])

@@ -1,0 +1,67 @@
+"""Shot sequences (issue 7): what one shot leaves for the next, per-shot summaries, the group table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from solver_cases import paper_spec, run_cached
+
+from solver import parse_spec, simulate
+
+SHORT = {"t_end_us": 600, "mesh_scale": 1.0}
+
+
+def _seq(shots, **extra):
+    return paper_spec(solver=SHORT, shots=shots, **extra)
+
+
+@pytest.fixture(scope="module")
+def same_point():
+    return run_cached("seq_same", _seq([{"velocity_m_s": 872.1}, {"velocity_m_s": 872.1}]))
+
+
+def test_second_shot_at_the_same_point_meets_the_damaged_tile(same_point):
+    s1, s2 = same_point.summary["shots"]
+    assert s1["shot"]["tile_state"] == "intact"
+    assert s2["shot"]["tile_state"] == "comminuted"
+    assert s2["shot"]["start_deflection_mm"] > 0.5  # the first shot's dent carries over
+    h1, h2 = same_point.histories
+    # comminuted ceramic: no dwell, the rod penetrates and erodes differently
+    assert not np.allclose(h1.channels["projectile.length"], h2.channels["projectile.length"])
+    assert abs(s2["bfd"]["peak_mm"] - s1["bfd"]["peak_mm"]) > 0.01 * s1["bfd"]["peak_mm"]
+
+
+def test_every_shot_closes_its_energy_ledger(same_point):
+    for s in same_point.summary["shots"]:
+        assert s["energy"]["max_balance_error_pct"] < 1.0
+
+
+def test_a_far_shot_on_an_intact_tile_behaves_like_a_first_shot():
+    far = {"velocity_m_s": 872.1, "offset_x_mm": 100.0, "offset_y_mm": 100.0}
+    seq = run_cached("seq_far", _seq([{"velocity_m_s": 872.1}, far]))
+    alone = run_cached("seq_far_alone", _seq([far]))
+    second, first = seq.summary["shots"][1], alone.summary["shots"][0]
+    assert second["shot"]["tile_state"] == "intact"
+    assert second["bfd"]["peak_mm"] == pytest.approx(first["bfd"]["peak_mm"], rel=0.03)
+    a = seq.histories[1].channels["right_lung.pressure"]
+    b = alone.histories[0].channels["right_lung.pressure"]
+    assert np.max(np.abs(a - b)) <= 0.05 * np.max(np.abs(b))
+
+
+def test_sequences_are_deterministic(same_point):
+    again = simulate(parse_spec(_seq([{"velocity_m_s": 872.1}, {"velocity_m_s": 872.1}])))
+    for h_a, h_b in zip(same_point.histories, again.histories, strict=True):
+        for name, values in h_a.channels.items():
+            np.testing.assert_array_equal(values, h_b.channels[name], err_msg=name)
+
+
+def test_group_table_holds_every_shot(same_point):
+    g = same_point.summary["group"]
+    firsts = g["right_lung_first_peak_pa"]
+    assert len(firsts) == 2 and len(g["right_lung_max_pa"]) == 2
+    assert g["max_mean_pa"] == pytest.approx(np.mean(g["right_lung_max_pa"]))
+    assert g["max_var_pa2"] == pytest.approx(np.var(g["right_lung_max_pa"], ddof=1))
+
+
+def test_single_shot_spec_has_no_sequence_fields(paper_result):
+    assert "shots" not in paper_result.summary and "group" not in paper_result.summary
