@@ -35,6 +35,7 @@ import httpx
 import sqlalchemy as sa
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # the solver, also in the spawned processes (they get sys.path)
 PAPER_B1 = json.loads((ROOT / "examples" / "paper_b1.json").read_text())
 PG_ADMIN = "postgresql+psycopg://postgres@127.0.0.1:5432/postgres"
 

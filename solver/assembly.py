@@ -79,6 +79,10 @@ class ShotModel:
     geometry: SiteGeometry | None
     d0_mm: float | None
     info: dict[str, Any] = field(default_factory=dict)
+    # plugin slot: compiled per-step source terms, each called between steps as
+    # term(t, dt, params, px, pv, pf, tx, tv, tf, ledger) and adding forces (per radian) for the
+    # next velocity update and its work to ledger[EXTERNAL]; see run_shot
+    step_terms: list[tuple[Any, np.ndarray]] = field(default_factory=list)
 
     @property
     def n_elements(self) -> int:

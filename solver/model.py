@@ -205,7 +205,10 @@ def run_shot(
     while True:
         if cancelled is not None and cancelled():
             raise SolverCancelled(f"cancelled at t = {clock[tl.CL_T] * 1e6:.1f} us")
-        code = tl.advance(CHUNK_STEPS, clock, *args_state)
+        if model.step_terms:
+            code = _advance_with_terms(model, clock, args_state, pv, pf, tx, tv, tf, ledger)
+        else:
+            code = tl.advance(CHUNK_STEPS, clock, *args_state)
         t = clock[tl.CL_T]
         if code == tl.RUN_TISSUE_FAILED:
             what = {1: "inverted_element", 2: "nonfinite"}.get(
@@ -255,6 +258,23 @@ def run_shot(
         "work_on_target_j": float(model.proj[PS_WORK]),
         "last_force_n": float(model.proj[PS_FORCE]),
     }
+
+
+def _advance_with_terms(model, clock, args_state, pv, pf, tx, tv, tf, ledger) -> int:
+    """One chunk, one step per call, with the plugins' compiled source terms between steps.
+
+    The built-in terms run inside the compiled loop; a plugin's term is its own ``njit``
+    function (compiled and cached in its own module), so the core is never recompiled for it.
+    The price is a Python call per step (tens of microseconds).
+    """
+    code = tl.RUN_CHUNK_DONE
+    for _ in range(CHUNK_STEPS):
+        code = tl.advance(1, clock, *args_state)
+        if code != tl.RUN_CHUNK_DONE:
+            return code
+        for term, params in model.step_terms:
+            term(clock[tl.CL_T], clock[tl.CL_DT], params, model.px, pv, pf, tx, tv, tf, ledger)
+    return code
 
 
 def source_stable_dt(model: ShotModel) -> float:
