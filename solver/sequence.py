@@ -16,7 +16,7 @@ approximation). What carries over is mapped by distance from the earlier impact 
   ceramic: the target resistance falls by the material's ``comminuted_resistance_factor``
   (so there is no dwell at these speeds) and the conoid is already formed. A shot on an
   intact tile meets intact ceramic, its conoid cut at the tile's edges (the edge support of a
-  tiled face: the cone's base radius is capped by the distance to the nearest tile edge);
+  tiled face: the cone's base is cut at the tile's edges, kept as a circle of equal area);
 - the tissue's compaction only when the spec names the ``compaction`` effect: each shot's
   model carries ``info["prior_hits"]`` (distance and index of every earlier impact point),
   which that effect reads. Sensors stay where they are (``solver/sensors.py``).
@@ -49,12 +49,23 @@ def tile_of(x_m: float, y_m: float, tile_m: float) -> tuple[int, int]:
     return (math.floor(x_m / tile_m + 0.5), math.floor(y_m / tile_m + 0.5))
 
 
-def distance_to_tile_edge(x_m: float, y_m: float, tile_m: float) -> float:
-    """Distance from (x, y) to the nearest edge of its tile."""
+def conoid_radius_in_tile(x_m: float, y_m: float, tile_m: float, a_m: float) -> float:
+    """Equal-area radius of the conoid's base (radius a about (x, y)) cut by its tile's edges.
+
+    A cone near a tile edge is truncated on that side only; the axisymmetric model keeps a
+    circle of the same area as the part of the base that lies inside the tile [A].
+    """
     i, j = tile_of(x_m, y_m, tile_m)
     cx, cy = i * tile_m, j * tile_m
     half = 0.5 * tile_m
-    return max(0.0, min(half - abs(x_m - cx), half - abs(y_m - cy)))
+    n = 64
+    u = (np.arange(n) + 0.5) / n
+    rr = a_m * np.sqrt(u)[:, None]  # equal-area rings
+    th = 2.0 * math.pi * u[None, :]
+    px = x_m + rr * np.cos(th)
+    py = y_m + rr * np.sin(th)
+    inside = (np.abs(px - cx) <= half) & (np.abs(py - cy) <= half)
+    return a_m * math.sqrt(float(inside.mean()))
 
 
 @dataclass
@@ -145,13 +156,16 @@ def prepare_shot(
             p[pen.PQ_R_T] *= cer["comminuted_resistance_factor"]
             p[pen.PQ_CRACK_SPEED] = 1.0e12  # the cone exists already
         else:
-            cap = max(distance_to_tile_edge(centre[0], centre[1], memory.tile_m), p[pen.PQ_RADIUS])
             a_final = p[pen.PQ_RADIUS] + h_c * p[pen.PQ_TAN_THETA]
-            if cap < a_final:
+            cap = max(
+                conoid_radius_in_tile(centre[0], centre[1], memory.tile_m, a_final),
+                p[pen.PQ_RADIUS],
+            )
+            if cap < a_final - 1e-6:
                 tan_eff = (cap - p[pen.PQ_RADIUS]) / h_c
                 p[pen.PQ_TAN_THETA] = tan_eff
                 p[pen.PQ_COS_THETA] = 1.0 / math.sqrt(1.0 + tan_eff * tan_eff)
-                log["conoid_capped_mm"] = cap * 1e3
+                log["conoid_capped_mm"] = float(cap * 1e3)
     if not memory.points:
         model.info["prior_hits"] = []
         return log
