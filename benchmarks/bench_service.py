@@ -165,14 +165,14 @@ def bench_service_e2e(database_url: str, m: int, processes: int, tmp: Path) -> d
             _wait_all(http, locations, timeout=1200)
             elapsed = time.perf_counter() - t0
         ids = [loc.rsplit("/", 1)[1] for loc in locations]
+        from service.jobs.models import Job, Result
+
         engine = sa.create_engine(database_url)
         with engine.connect() as conn:
             rows = conn.execute(
-                sa.text(
-                    "SELECT j.started_at, j.finished_at, r.wall_s FROM jobs j "
-                    "JOIN results r ON r.id = j.result_id WHERE j.id IN :ids"
-                ).bindparams(sa.bindparam("ids", expanding=True)),
-                {"ids": ids},
+                sa.select(Job.started_at, Job.finished_at, Result.wall_s)
+                .join(Result, Result.id == Job.result_id)
+                .where(Job.id.in_(ids))
             ).all()
         engine.dispose()
         queue_s = [(r.finished_at - r.started_at).total_seconds() - r.wall_s for r in rows]
@@ -187,37 +187,56 @@ def bench_service_e2e(database_url: str, m: int, processes: int, tmp: Path) -> d
 
 
 def _wait_all(http: httpx.Client, locations: list[str], timeout: float) -> None:
+    """Poll the job list (one request per 0.1 s, light on the shared cores) until all end."""
     deadline = time.monotonic() + timeout
-    pending = set(locations)
+    pending = {loc.rsplit("/", 1)[1] for loc in locations}
     while pending:
-        for loc in list(pending):
-            status = http.get(loc).json()["status"]
-            if status == "succeeded":
-                pending.discard(loc)
-            elif status in ("failed", "cancelled"):
-                raise SystemExit(f"{loc} {status}")
+        for job in http.get("/v1/jobs", params={"limit": 200}).json()["items"]:
+            if job["id"] in pending and job["status"] not in ("queued", "running"):
+                if job["status"] != "succeeded":
+                    raise SystemExit(f"job {job['id']} {job['status']}: {job['error']}")
+                pending.discard(job["id"])
         if time.monotonic() > deadline:
             raise SystemExit(f"{len(pending)} jobs still pending")
-        time.sleep(0.05)
+        time.sleep(0.1)
 
 
-def _databases(tmp: Path, wanted: list[str]) -> list[tuple[str, str, Any]]:
-    out: list[tuple[str, str, Any]] = []
-    if "sqlite" in wanted:
-        out.append(("sqlite", f"sqlite:///{tmp / 'bench.db'}", None))
-    if "postgres" in wanted:
-        name = f"babt_bench_{secrets.token_hex(3)}"
+class FreshDatabases:
+    """Fresh databases per benchmark part (a part must not see another's queued jobs)."""
+
+    def __init__(self, tmp: Path) -> None:
+        self.tmp = tmp
+        self.created: list[str] = []
+        self.admin: sa.Engine | None = None
+
+    def pg_available(self) -> bool:
         try:
-            admin = sa.create_engine(
+            self.admin = sa.create_engine(
                 PG_ADMIN, isolation_level="AUTOCOMMIT", connect_args={"connect_timeout": 3}
             )
-            with admin.connect() as conn:
-                conn.exec_driver_sql(f'CREATE DATABASE "{name}"')
-            url = f"postgresql+psycopg://postgres@127.0.0.1:5432/{name}"
-            out.append(("postgres", url, (admin, name)))
+            with self.admin.connect():
+                return True
         except Exception as exc:
             print(f"PostgreSQL skipped: {str(exc).splitlines()[0]}")
-    return out
+            return False
+
+    def new(self, backend: str) -> str:
+        name = f"babt_bench_{secrets.token_hex(3)}"
+        if backend == "sqlite":
+            return f"sqlite:///{self.tmp / (name + '.db')}"
+        assert self.admin is not None
+        with self.admin.connect() as conn:
+            conn.exec_driver_sql(f'CREATE DATABASE "{name}"')
+        self.created.append(name)
+        return f"postgresql+psycopg://postgres@127.0.0.1:5432/{name}"
+
+    def drop_all(self) -> None:
+        if self.admin is None:
+            return
+        with self.admin.connect() as conn:
+            for name in self.created:
+                conn.exec_driver_sql(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+        self.admin.dispose()
 
 
 def main() -> None:
@@ -227,22 +246,32 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=8)
     parser.add_argument("--processes", type=int, default=2)
     parser.add_argument("--backends", default="sqlite,postgres")
+    parser.add_argument("--parts", default="submit,e2e", help="submit, e2e or both")
     args = parser.parse_args()
     print(f"machine: {os.cpu_count()} cores (shared); figures vary 10-20 % run to run")
-    direct_s, direct_solve = bench_direct(args.jobs, args.processes)
-    print(
-        f"direct: {args.jobs} paper_b1 solves on {args.processes} spawn processes: "
-        f"{direct_s:.2f} s (mean solve {direct_solve:.2f} s)"
-    )
+    parts = args.parts.split(",")
     with tempfile.TemporaryDirectory() as d:
-        for backend, url, cleanup in _databases(Path(d), args.backends.split(",")):
-            try:
-                rate = bench_submissions(url, args.submissions, args.threads, Path(d))
+        dbs = FreshDatabases(Path(d))
+        backends = [b for b in args.backends.split(",") if b != "postgres" or dbs.pg_available()]
+        try:
+            for backend in backends:
+                if "submit" in parts:
+                    rate = bench_submissions(
+                        dbs.new(backend), args.submissions, args.threads, Path(d)
+                    )
+                    print(
+                        f"[{backend}] submissions over HTTP: {rate:.0f} jobs/s "
+                        f"({args.submissions} POSTs, {args.threads} client threads)"
+                    )
+                if "e2e" not in parts:
+                    continue
+                # Direct right before, so both see the same load on the shared machine.
+                direct_s, direct_solve = bench_direct(args.jobs, args.processes)
                 print(
-                    f"[{backend}] submissions over HTTP: {rate:.0f} jobs/s "
-                    f"({args.submissions} POSTs, {args.threads} client threads)"
+                    f"[{backend}] direct: {args.jobs} paper_b1 solves on {args.processes} spawn "
+                    f"processes: {direct_s:.2f} s (mean solve {direct_solve:.2f} s)"
                 )
-                e2e = bench_service_e2e(url, args.jobs, args.processes, Path(d))
+                e2e = bench_service_e2e(dbs.new(backend), args.jobs, args.processes, Path(d))
                 overhead = 100 * (e2e["elapsed_s"] - direct_s) / direct_s
                 per_job = 100 * e2e["mean_queue_storage_s"] / e2e["mean_solve_s"]
                 print(
@@ -251,12 +280,8 @@ def main() -> None:
                     f"vs direct; queue+storage per job {1000 * e2e['mean_queue_storage_s']:.0f} "
                     f"ms = {per_job:.1f} % of its solve ({e2e['mean_solve_s']:.2f} s)"
                 )
-            finally:
-                if cleanup is not None:
-                    admin, name = cleanup
-                    with admin.connect() as conn:
-                        conn.exec_driver_sql(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
-                    admin.dispose()
+        finally:
+            dbs.drop_all()
 
 
 if __name__ == "__main__":

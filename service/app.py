@@ -14,14 +14,20 @@ from fastapi import APIRouter, FastAPI
 from prometheus_client import CollectorRegistry
 
 from . import health, problems
+from .comparisons import routes as comparisons_routes
 from .db import Database
+from .effects import routes as effects_routes
 from .jobs import routes as jobs_routes
 from .limits import BodyLimit
+from .measurements import routes as measurements_routes
 from .metrics import DatabaseCollector
 from .settings import Settings, get_settings
+from .studies import routes as studies_routes
 
 ROUTERS: list[APIRouter] = [health.router, jobs_routes.router]
-BODY_LIMITS: dict[str, int] = {}
+ROUTERS += [measurements_routes.router, comparisons_routes.router]
+ROUTERS += [studies_routes.router, effects_routes.router]
+BODY_LIMITS: dict[str, int] = {"/v1/measurements": measurements_routes.UPLOAD_BODY_LIMIT}
 """Per path-prefix request body limits in bytes; every other route gets ``max_body_bytes``."""
 
 

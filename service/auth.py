@@ -1,7 +1,14 @@
-"""API keys: ``Authorization: Bearer <key>``; each key belongs to one tenant."""
+"""API keys: ``Authorization: Bearer <key>``; each key belongs to one tenant.
+
+A key found in the database is remembered in this process for ``CACHE_SECONDS`` (it saves a
+query on every request); an unknown key is always looked up, so a new key works at once. A key
+revoked in the database stops working within that time.
+"""
 
 from __future__ import annotations
 
+import threading
+import time
 from dataclasses import dataclass
 from typing import Annotated
 
@@ -9,9 +16,13 @@ from fastapi import Depends, Header
 
 from .deps import ReadSession
 from .problems import Problem
-from .tenants.service import tenant_for_key
+from .tenants.service import hash_key, tenant_for_key
 
 _CHALLENGE = {"WWW-Authenticate": 'Bearer realm="babt"'}
+CACHE_SECONDS = 30.0
+_CACHE_MAX = 10_000
+_cache: dict[str, tuple[float, TenantRef]] = {}
+_cache_lock = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -29,10 +40,20 @@ def current_tenant(
         raise Problem(
             401, "send 'Authorization: Bearer <API key>'", slug="unauthorized", headers=_CHALLENGE
         )
+    digest = hash_key(key.strip())
+    now = time.monotonic()
+    hit = _cache.get(digest)
+    if hit is not None and hit[0] > now:
+        return hit[1]
     tenant = tenant_for_key(session, key=key.strip())
     if tenant is None:
         raise Problem(401, "unknown or revoked API key", slug="unauthorized", headers=_CHALLENGE)
-    return TenantRef(tenant.id, tenant.name)
+    ref = TenantRef(tenant.id, tenant.name)
+    with _cache_lock:
+        if len(_cache) >= _CACHE_MAX:
+            _cache.clear()
+        _cache[digest] = (now + CACHE_SECONDS, ref)
+    return ref
 
 
 CurrentTenant = Annotated[TenantRef, Depends(current_tenant)]

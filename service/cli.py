@@ -75,6 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=os.environ.get("BABT_LOG_LEVEL", "INFO"),
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
     )
+    logging.getLogger("alembic.runtime.plugins").setLevel(logging.WARNING)
     try:
         if args.command == "serve":
             return serve(args.host, args.port, args.workers)

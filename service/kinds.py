@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     from .db import Database
     from .settings import Settings
 
-BUILTIN_KIND_MODULES = ("service.jobs.simulation",)
+BUILTIN_KIND_MODULES = ("service.jobs.simulation", "service.comparisons.kind")
 
 
 @dataclass

@@ -16,6 +16,7 @@ import json
 import os
 import secrets
 import socket
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -52,13 +53,25 @@ def new_worker_id() -> str:
     return f"{socket.gethostname()[:60]}:{os.getpid()}:{secrets.token_hex(3)}"
 
 
+_id_lock = threading.Lock()
+_id_last = [0, 0]  # last millisecond, sequence within it
+
+
 def new_job_id() -> str:
-    """A UUIDv7 (RFC 9562): 48-bit Unix milliseconds then random bits, so ids sort by time."""
-    ms = int(time.time() * 1000) & ((1 << 48) - 1)
-    rand = secrets.randbits(74)
-    value = (
-        (ms << 80) | (0x7 << 76) | ((rand >> 62) << 64) | (0b10 << 62) | (rand & ((1 << 62) - 1))
-    )
+    """A UUIDv7 (RFC 9562): 48-bit Unix milliseconds, a 12-bit sequence (ids made by one
+    process always increase, so jobs sort and are claimed in submission order), random bits."""
+    with _id_lock:
+        ms = max(int(time.time() * 1000), _id_last[0])
+        if ms == _id_last[0]:
+            _id_last[1] += 1
+            if _id_last[1] > 0xFFF:  # 4096 ids in one millisecond: borrow the next one
+                ms, _id_last[1] = ms + 1, 0
+        else:
+            _id_last[1] = 0
+        _id_last[0] = ms
+        seq = _id_last[1]
+    rand = secrets.randbits(62)
+    value = ((ms & ((1 << 48) - 1)) << 80) | (0x7 << 76) | (seq << 64) | (0b10 << 62) | rand
     h = f"{value:032x}"
     return f"{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:]}"
 
@@ -96,11 +109,35 @@ def insert_job(
     idempotency_key: str | None = None,
     request_sha256: str | None = None,
 ) -> str:
-    """Queue a new job and return its id."""
-    job_id = new_job_id()
-    conn.execute(
-        JOBS.insert().values(
-            id=job_id,
+    """Queue a new job in the caller's transaction and return its id."""
+    return insert_job_row(
+        conn,
+        tenant_id=tenant_id,
+        kind=kind,
+        payload=payload,
+        spec_sha256=spec_sha256,
+        parent_id=parent_id,
+        idempotency_key=idempotency_key,
+        request_sha256=request_sha256,
+    ).id
+
+
+def insert_job_row(
+    conn: Connection,
+    *,
+    tenant_id: int,
+    kind: str,
+    payload: dict[str, Any],
+    spec_sha256: str | None = None,
+    parent_id: str | None = None,
+    idempotency_key: str | None = None,
+    request_sha256: str | None = None,
+) -> Job:
+    """Queue a new job and return it (a detached row object)."""
+    row = conn.execute(
+        JOBS.insert()
+        .values(
+            id=new_job_id(),
             tenant_id=tenant_id,
             kind=kind,
             status=QUEUED,
@@ -116,8 +153,9 @@ def insert_job(
             progress=0.0,
             created_at=utcnow(),
         )
-    )
-    return job_id
+        .returning(*JOBS.c)
+    ).one()
+    return Job(**row._mapping)
 
 
 def claim(
@@ -134,14 +172,7 @@ def claim(
     now = utcnow()
     claimable = (
         sa.select(JOBS.c.id)
-        .where(
-            sa.or_(
-                JOBS.c.status == QUEUED,
-                sa.and_(JOBS.c.status == RUNNING, JOBS.c.lease_until < now),
-            ),
-            JOBS.c.kind.in_(list(kinds)),
-            (JOBS.c.attempts - JOBS.c.retry_base) < max_attempts,
-        )
+        .where(_claimable(now, kinds, max_attempts))
         .order_by(JOBS.c.id)
         .limit(limit)
         .with_for_update(skip_locked=True)
@@ -168,6 +199,24 @@ def claim(
     ]
 
 
+def _claimable(now: Any, kinds: Sequence[str], max_attempts: int) -> Any:
+    return sa.and_(
+        sa.or_(
+            JOBS.c.status == QUEUED,
+            sa.and_(JOBS.c.status == RUNNING, JOBS.c.lease_until < now),
+        ),
+        JOBS.c.kind.in_(list(kinds)),
+        (JOBS.c.attempts - JOBS.c.retry_base) < max_attempts,
+    )
+
+
+def has_claimable(db: Database, *, kinds: Sequence[str], max_attempts: int) -> bool:
+    """A read-only look for work, so idle workers poll without taking SQLite's write lock."""
+    with db.read() as conn:
+        query = sa.select(JOBS.c.id).where(_claimable(utcnow(), kinds, max_attempts)).limit(1)
+        return conn.execute(query).first() is not None
+
+
 def heartbeat(
     db: Database, c: Claim, *, lease_seconds: float, progress: float, stage: str | None
 ) -> bool:
@@ -178,7 +227,7 @@ def heartbeat(
         .values(
             lease_until=utcnow() + timedelta(seconds=lease_seconds),
             progress=min(max(float(progress), 0.0), 1.0),
-            stage=stage,
+            stage=stage[:120] if stage else stage,
         )
     )
     with db.write() as conn:

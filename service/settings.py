@@ -21,7 +21,7 @@ class Settings(BaseSettings):
     lease_seconds: float = Field(default=30.0, gt=0)
     heartbeat_seconds: float = Field(default=5.0, gt=0)
     max_attempts: int = Field(default=3, ge=1)
-    poll_seconds: float = Field(default=0.25, gt=0)
+    poll_seconds: float = Field(default=0.1, gt=0)
     stop_grace_seconds: float = Field(default=10.0, ge=0)
     reuse_results: bool = True
     warm_up: bool = True

@@ -101,10 +101,13 @@ class Worker:
         if now - self._last_reap > s.lease_seconds / 2:
             queue.reap_expired(self.db, max_attempts=s.max_attempts)
             self._last_reap = now
+        names = kinds.names()
+        if not queue.has_claimable(self.db, kinds=names, max_attempts=s.max_attempts):
+            return False
         claims = queue.claim(
             self.db,
             worker_id=self.worker_id,
-            kinds=kinds.names(),
+            kinds=names,
             lease_seconds=s.lease_seconds,
             max_attempts=s.max_attempts,
         )

@@ -1,31 +1,47 @@
-"""Calibrate preset parameters to the paper's targets (issue 4), inside their allowed ranges.
+"""Calibrate the presets' uncertain parameters to the paper's three set-ups (issue 4).
 
-Rerun with ``.venv/bin/python tools/calibrate.py free_standing [--write]``. Stages:
+Rerun: ``.venv/bin/python tools/calibrate.py all [--write]`` (or one stage: ``armour``,
+``filling``, ``tissue``; ``check`` runs the paper's trends and table with the stored values).
+One parameter set serves all three set-ups; every value stays inside the ``min``/``max`` of
+its preset entry (the search runs over the unit cube mapped onto those bounds). Targets come
+only from ``solver/data/paper_targets.json``. With ``--write`` the values go into the preset
+files with a ``calibrated`` record (stage, target, range, value, result, method, date).
 
-- ``free_standing``: the backing laminate's uncertain parameters (draw-in flow stress, bending
-  factor, G12, E1 = E2, G13) against the insert-alone BFD of paper_targets.json (peak inside
-  37-60 mm, time to peak 1000-1300 us). We calibrate to a peak of 45 mm, the low end of the
-  mean-normalised reading (45-55 mm): PHYSICS.md 2.2 notes the filling indentation of about
-  60 mm points to the larger reading, and 45 mm stays inside the band under both readings'
-  overlap with 37-60 mm. Time to peak 1100 us (the test's).
+Stages (each fixes what the next one sees):
 
-Finding (2026-12-13): this stage alone is not enough. Its optimum (draw-in flow stress
-195 MPa, bending factor 0.021, G12 0.30 GPa, E1 36 GPa, G13 0.059 GPa: peak 39.5 mm at
-1269 us, inside both bands) reaches the band by tensile ply failure rather than draw-in slip,
-and on the thorax it gives a 68 mm BFD and a thicker backing deflecting more. So the values
-are not written by default: the laminate must be calibrated jointly with the thorax and the
-filling block (issue 4), with the trends as constraints.
+1. ``armour``: projectile, strike face and laminate (Y_p, residual rod fraction, conoid angle,
+   crack speed, draw-in flow stress, bending factor, G12, E1 = E2, G13, failure strain) against
+   the insert-alone BFD: peak 38 mm, time to peak 1100 us (test). BFD reading: we calibrate to the
+   range-normalised one, 0.427 mm / 1.15 % = 37.1 mm (the normaliser is the peak when NRMSE is
+   divided by the range of a curve that starts at zero; it needs no assumption on the curve's
+   shape, while the mean-normalised 45-55 mm does), aimed 0.9 mm inside the band's lower edge
+   (37 mm) so that the result does not sit on it. Constraints (penalties): the effective membrane
+   modulus stays in its 0.5-5 GPa range (PHYSICS.md 6), and the draw-in flow stress stays below
+   the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from draw-in slip and not from
+   broken plies (the free-standing-only finding of 2026-12-13: a failure-driven optimum gave a
+   68 mm thorax BFD and an inverted thickness trend). The thorax BFD and the thickness and speed
+   trends are checked afterwards (``check``).
+2. ``filling``: the filling's shear modulus (one material: the block's filling and the thorax's
+   cavity filling) against the filling-block indentation, 59.3 mm (midway between FE 58.52 and
+   test 60.08), by bounded Brent search over log G on 10-178 kPa, where the indentation falls
+   smoothly with G (above it the block's axis response is erratic: see the report).
+3. ``tissue``: muscle G, lung K0, mu_max and tensor viscosity, heart curve scale, sternum ring
+   offsets against the thorax bands (VClocal, compression, its peak rate and time, the three
+   attenuations, the stage III order), a least-squares misfit in band half-widths (log for the
+   kinematic quantities, which are off by orders of magnitude).
 
-The search is scipy's differential evolution (fixed seed) over the log of each parameter
-between the range bounds of its preset entry, so a value can never leave its range. With
-``--write`` the values go into the preset files with a ``calibrated`` record (target, range,
-value, objective, method). Only ``solver/data/paper_targets.json`` is read for targets.
+The search is scipy's differential evolution (seed ``SEED``) or bounded Brent; evaluations run
+the solver's own ``build_shot``/``run_shot`` path through ``solver.simulate`` with the preset
+loader patched (``overrides``), never editing files until ``--write``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import copy
 import json
+import math
 import sys
 from datetime import date
 from pathlib import Path
@@ -33,136 +49,342 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from scipy.optimize import differential_evolution  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy.optimize import differential_evolution, minimize_scalar  # noqa: E402
 
-from solver import (
-    assembly,  # noqa: E402
-    presets,  # noqa: E402
-)
-from solver.model import build_shot, run_shot  # noqa: E402
-from solver.spec import expand, parse_spec  # noqa: E402
+from solver import presets, simulate  # noqa: E402
+from solver.outputs.paper_compare import compare_with_paper  # noqa: E402
+from solver.paper import format_paper_table  # noqa: E402
+from solver.plate_mesh import effective_membrane_modulus  # noqa: E402
+from solver.spec import parse_spec  # noqa: E402
 
 TARGETS = json.loads((ROOT / "solver" / "data" / "paper_targets.json").read_text())
 SPECS = ROOT / "solver" / "data" / "paper_specs"
-LAMINATE = ROOT / "solver" / "presets" / "materials" / "uhmwpe.json"
-FREE_STANDING_PARAMS = ["drawin_flow_stress_pa", "bending_factor", "g12_pa", "e1_pa", "g13_pa"]
+PRESETS = ROOT / "solver" / "presets"
+SPEC_FILES = {
+    "thorax": "paper_b1.json",
+    "free_standing": "paper_free_standing.json",
+    "filling_block": "paper_filling_block.json",
+}
 SEED = 1
+BFD_READING_MM = float(TARGETS["bfd"]["normalising_value_mm_derived"])  # range-normalised
+BFD_TARGET_MM = 38.0  # the reading, 0.9 mm inside the band's lower edge (module docstring)
+BFD_TIME_US = float(TARGETS["bfd"]["time_to_peak_us_test"])
+INDENT_TARGET_MM = 0.5 * (
+    float(TARGETS["filling_indentation"]["fe_mm"])
+    + float(TARGETS["filling_indentation"]["test_mean_mm"])
+)
+MEMBRANE_MODULUS_RANGE = (0.5e9, 5.0e9)  # PHYSICS.md 6, derived from E1 and G12
+FILLING_G_SEARCH = (1.0e4, 1.78e5)  # the smooth branch of indentation(G), inside 10 kPa-10 MPa
+THICK_BACKING_MM = 16.0
+
+# (preset kind, preset name, path to the entry, log-scale search); ties copy the value
+ARMOUR = {
+    "flow_stress_pa": ("projectiles", "type53_api", "parameters.flow_stress_pa", True),
+    "residual_length_fraction": (
+        "projectiles", "type53_api", "parameters.residual_length_fraction", True),
+    "conoid_half_angle_deg": ("materials", "sic", "parameters.conoid_half_angle_deg", False),
+    "crack_speed_m_s": ("materials", "sic", "parameters.crack_speed_m_s", True),
+    "drawin_flow_stress_pa": ("materials", "uhmwpe", "parameters.drawin_flow_stress_pa", True),
+    "bending_factor": ("materials", "uhmwpe", "parameters.bending_factor", True),
+    "g12_pa": ("materials", "uhmwpe", "parameters.g12_pa", True),
+    "e1_pa": ("materials", "uhmwpe", "parameters.e1_pa", True),
+    "g13_pa": ("materials", "uhmwpe", "parameters.g13_pa", True),
+    "failure_strain": ("materials", "uhmwpe", "parameters.failure_strain", False),
+}  # fmt: skip
+FILLING = {
+    "filling_g_pa": ("impact_sites", "filling_block", "tissues.filling.params.G", True),
+}
+SITE = ("impact_sites", "am50_right_anterior")
+TISSUE = {
+    "muscle_g_pa": (*SITE, "tissues.muscle.params.G", True),
+    "lung_k0_pa": (*SITE, "tissues.lung.params.K0", True),
+    "lung_mu_max": (*SITE, "tissues.lung.params.mu_max", False),
+    "lung_eta_pa_s": (*SITE, "tissues.lung.params.eta", True),
+    "heart_curve_scale": (*SITE, "tissues.heart.params.curve_scale", True),
+    "sternum_inner_mm": (*SITE, "parameters.sternum_inner_mm", False),
+    "sternum_outer_mm": (*SITE, "parameters.sternum_outer_mm", False),
+    "outer_offset_mm": (*SITE, "parameters.outer_offset_mm", False),
+}
+TIES = {
+    "e1_pa": [("materials", "uhmwpe", "parameters.e2_pa")],  # cross-ply: both directions alike
+    "filling_g_pa": [(*SITE, "tissues.filling.params.G")],  # one filling material
+}
+ALL = {**ARMOUR, **FILLING, **TISSUE}
 
 
-def _with_overrides(overrides: dict[str, dict[str, float]]):
-    original = presets.parameters
-
-    def patched(kind: str, name: str) -> dict[str, float]:
-        d = original(kind, name)
-        d.update(overrides.get(name, {}))
-        return d
-
-    return patched
+def _entry(data: dict, path: str) -> dict:
+    node = data
+    for key in path.split("."):
+        node = node[key]
+    return node
 
 
-def free_standing_bfd(values: dict[str, float]) -> tuple[float, float]:
-    """(BFD peak in mm, its time in us) of paper_free_standing.json with laminate values."""
-    laminate = dict(values)
-    laminate["e2_pa"] = laminate["e1_pa"]  # cross-ply: both fibre directions alike
-    saved = assembly.presets.parameters
-    assembly.presets.parameters = _with_overrides({"uhmwpe": laminate})  # type: ignore[assignment]
+def bounds_of(name: str) -> tuple[float, float]:
+    kind, preset, path, _ = ALL[name]
+    e = _entry(presets.load(kind, preset), path)
+    return float(e["min"]), float(e["max"])
+
+
+def stored_value(name: str) -> float:
+    kind, preset, path, _ = ALL[name]
+    return float(_entry(presets.load(kind, preset), path)["value"])
+
+
+def from_unit(names: list[str], z) -> dict[str, float]:
+    """Map the unit cube onto each parameter's preset range (log or linear)."""
+    out = {}
+    for name, zi in zip(names, z, strict=True):
+        lo, hi = bounds_of(name)
+        out[name] = lo * (hi / lo) ** zi if ALL[name][3] else lo + (hi - lo) * zi
+    return out
+
+
+@contextlib.contextmanager
+def overrides(values: dict[str, float]):
+    """Patch ``solver.presets.load`` so presets return ``values`` (and their ties)."""
+    original = presets.load
+    edits: dict[tuple[str, str], list[tuple[str, float]]] = {}
+    for name, v in values.items():
+        kind, preset, path, _ = ALL[name]
+        for k, p, pa in [(kind, preset, path), *TIES.get(name, [])]:
+            edits.setdefault((k, p), []).append((pa, float(v)))
+
+    def patched(kind: str, name: str) -> dict:
+        data = original(kind, name)
+        for path, v in edits.get((kind, name), []):
+            _entry(data, path)["value"] = v
+        return data
+
+    presets.load = patched  # type: ignore[assignment]
     try:
-        e = expand(parse_spec((SPECS / "paper_free_standing.json").read_text()))
-        shot = {
-            "velocity_m_s": e["projectile"]["velocity_m_s"],
-            "obliquity_deg": e["projectile"]["obliquity_deg"],
-        }
-        raw = run_shot(build_shot(e, shot), e["solver"])
+        yield
     finally:
-        assembly.presets.parameters = saved  # type: ignore[assignment]
-    bfd = raw["out"][:, raw["names"].index("bfd")]
-    k = int(bfd.argmax())
-    return float(bfd[k] * 1e3), float(k * e["solver"]["output_interval_us"])
+        presets.load = original  # type: ignore[assignment]
 
 
-def calibrate_free_standing(maxiter: int) -> dict:
-    preset = json.loads(LAMINATE.read_text())["parameters"]
-    bounds = [(preset[n]["min"], preset[n]["max"]) for n in FREE_STANDING_PARAMS]
-    peak_target, time_target = 45.0, float(TARGETS["bfd"]["time_to_peak_us_test"])
-    band = TARGETS["bfd"]["peak_band_mm"]
+def paper_spec(setup: str, **changes) -> dict:
+    spec = json.loads((SPECS / SPEC_FILES[setup]).read_text())
+    for section, vals in changes.items():
+        spec[section] = {**spec.get(section, {}), **copy.deepcopy(vals)}
+    return spec
 
-    def values_of(z) -> dict[str, float]:
-        return {
-            n: lo * (hi / lo) ** zi
-            for n, (lo, hi), zi in zip(FREE_STANDING_PARAMS, bounds, z, strict=True)
-        }
+
+def run(setup: str, values: dict[str, float], **changes):
+    with overrides(values):
+        return simulate(parse_spec(paper_spec(setup, **changes)))
+
+
+def membrane_modulus(v: dict[str, float]) -> float:
+    return effective_membrane_modulus(v["e1_pa"], v["e1_pa"], v["g12_pa"], 0.0)
+
+
+def armour_penalty(v: dict[str, float]) -> float:
+    """Constraint penalties of stage 1: E_m inside its range; no tensile ply failure."""
+    lo, hi = MEMBRANE_MODULUS_RANGE
+    e_m = membrane_modulus(v)
+    pen = (math.log(e_m / hi) / 0.1) ** 2 if e_m > hi else 0.0
+    pen += (math.log(lo / e_m) / 0.1) ** 2 if e_m < lo else 0.0
+    cap = 0.95 * v["failure_strain"] * e_m
+    if v["drawin_flow_stress_pa"] > cap:
+        pen += 10.0 + (math.log(v["drawin_flow_stress_pa"] / cap) / 0.05) ** 2
+    return pen
+
+
+def calibrate_armour(maxiter: int) -> dict[str, float]:
+    names = list(ARMOUR)
 
     def objective(z) -> float:
+        v = from_unit(names, z)
         try:
-            peak, t_peak = free_standing_bfd(values_of(z))
+            s = run("free_standing", v).summary["bfd"]
         except Exception:  # a blown-up trial is a bad trial, not a crash
-            return 100.0
-        return ((peak - peak_target) / 8.0) ** 2 + ((t_peak - time_target) / 150.0) ** 2
+            return 1e3
+        return (
+            ((s["peak_mm"] - BFD_TARGET_MM) / 3.0) ** 2
+            + ((s["time_to_peak_us"] - BFD_TIME_US) / 100.0) ** 2
+            + armour_penalty(v)
+        )
 
     res = differential_evolution(
-        objective,
-        [(0.0, 1.0)] * len(bounds),
-        seed=SEED,
-        maxiter=maxiter,
-        popsize=10,
-        tol=1e-3,
-        polish=False,
+        objective, [(0.0, 1.0)] * len(names), seed=SEED, maxiter=maxiter, popsize=10,
+        tol=1e-6, polish=False,
+    )  # fmt: skip
+    return from_unit(names, res.x)
+
+
+def calibrate_filling(base: dict[str, float]) -> dict[str, float]:
+    lo, hi = FILLING_G_SEARCH
+
+    def indentation(log_g: float) -> float:
+        return run("filling_block", {**base, "filling_g_pa": 10.0**log_g}).summary["bfd"][
+            "indentation_mm"
+        ]
+
+    res = minimize_scalar(
+        lambda x: (indentation(x) - INDENT_TARGET_MM) ** 2,
+        bounds=(math.log10(lo), math.log10(hi)),
+        method="bounded",
+        options={"xatol": 1e-3},
     )
-    best = values_of(res.x)
-    peak, t_peak = free_standing_bfd(best)
+    return {"filling_g_pa": float(10.0**res.x)}
+
+
+def thorax_misfit(s: dict) -> float:
+    """Sum of squared misfits in band half-widths (log ratio for the kinematic bands)."""
+    rows = {r["quantity"]: r for r in compare_with_paper(
+        thorax=s, free_standing=None, filling_block=None)}  # fmt: skip
+    total = 0.0
+    for q, r in rows.items():
+        if r["setup"] != "thorax":
+            continue
+        if q == "stage_III_order":
+            on = r["value"]
+            if None in on:
+                total += 9.0
+                continue
+            total += sum(
+                max(0.0, (a - b + 5.0) / 10.0) ** 2 for a, b in zip(on[:-1], on[1:], strict=True)
+            )
+            continue
+        v, (lo, hi) = r["value"], r["band"]
+        if v is None:
+            total += 25.0
+        elif q in ("vc_local_max_m_s", "max_compression_mm", "max_compression_velocity_m_s"):
+            c = 0.5 * (lo + hi)
+            total += (math.log(max(v, 1e-6) / c) / math.log(hi / c)) ** 2
+        else:
+            total += ((v - 0.5 * (lo + hi)) / (0.5 * (hi - lo))) ** 2
+    return total
+
+
+def calibrate_tissue(base: dict[str, float], maxiter: int) -> dict[str, float]:
+    names = list(TISSUE)
+
+    def objective(z) -> float:
+        v = from_unit(names, z)
+        if not v["sternum_inner_mm"] + 10.0 <= v["sternum_outer_mm"] <= v["outer_offset_mm"] - 10:
+            return 1e3  # rings must nest with at least 10 mm between their edges
+        try:
+            return thorax_misfit(run("thorax", {**base, **v}).summary)
+        except Exception:
+            return 1e3
+
+    res = differential_evolution(
+        objective, [(0.0, 1.0)] * len(names), seed=SEED, maxiter=maxiter, popsize=3,
+        tol=1e-6, polish=False, init="sobol",
+    )  # fmt: skip
+    return from_unit(names, res.x)
+
+
+def trend_checks(values: dict[str, float]) -> dict[str, bool]:
+    """The paper's sensitivity trends (tests/solver/test_trends.py) with ``values``."""
+    thick = paper_spec("thorax")["armor"]
+    thick = {"layers": copy.deepcopy(presets.load("armors", thick["preset"])["spec"]["layers"])}
+    thick["layers"][-1]["thickness_mm"] = THICK_BACKING_MM
+
+    def peaks(**changes):
+        c = run("thorax", values, **changes).histories[0].channels
+        return c["bfd"].max(), c["vc_local"].max(), c["right_lung.pressure"]
+
+    b0, vc0, p0 = peaks()
+    bf, vcf, _ = peaks(projectile={"velocity_m_s": 950.0})
+    bt, _, _ = peaks(armor=thick)
+    _, _, pq = peaks(solver={"q1": 0.1, "q2": 0.0})
+    _, _, pr = peaks(impact_site={"materials": {"rib_cage": "muscle"}})
     return {
-        "values": best,
-        "bounds": dict(zip(FREE_STANDING_PARAMS, bounds, strict=True)),
-        "objective": float(res.fun),
-        "peak_mm": peak,
-        "time_to_peak_us": t_peak,
-        "targets": {"peak_mm": peak_target, "time_to_peak_us": time_target, "peak_band_mm": band},
+        "faster_bullet_larger_bfd_and_vc": bool(bf > b0 and vcf > vc0),
+        "thicker_backing_smaller_bfd": bool(bt < b0),
+        "low_q_deeper_lung_negative_peak": bool(pq.min() < p0.min()),
+        "ribs_as_muscle_lower_lung_positive_peak": bool(pr.max() < p0.max()),
+        "ribs_as_muscle_positive_peak_cut_pct": float(100.0 * (1.0 - pr.max() / p0.max())),
+        "thorax_bfd_mm": float(1e3 * b0),
     }
 
 
-def write_free_standing(found: dict) -> None:
-    data = json.loads(LAMINATE.read_text())
-    for name, value in found["values"].items():
-        entry = data["parameters"][name]
-        entry["value"] = float(f"{value:.6g}")
-        entry["calibrated"] = {
-            "stage": "free_standing",
-            "target": f"BFD peak {found['targets']['peak_mm']} mm at {found['targets']['time_to_peak_us']} us "
-            "(paper_targets.json bfd; insert alone in a frame)",
-            "range": [entry["min"], entry["max"]],
-            "value": float(f"{value:.6g}"),
-            "result": {
-                "peak_mm": round(found["peak_mm"], 3),
-                "time_to_peak_us": found["time_to_peak_us"],
-            },
-            "method": f"scipy differential_evolution over log-range, seed {SEED}, tools/calibrate.py",
-            "date": date.today().isoformat(),
-        }
-        if name == "e1_pa":
-            e2 = data["parameters"]["e2_pa"]
-            e2["value"] = entry["value"]
-            e2["calibrated"] = dict(entry["calibrated"], note="tied to e1_pa (cross-ply)")
-    LAMINATE.write_text(json.dumps(data, indent=2) + "\n")
+def table(values: dict[str, float]) -> list[dict]:
+    return compare_with_paper(**{s: run(s, values).summary for s in SPEC_FILES})
+
+
+def write(values: dict[str, float], stage_of: dict[str, str], rows: list[dict]) -> list[Path]:
+    """Write values and ``calibrated`` records into the preset files."""
+    result = {r["quantity"]: r["value"] for r in rows}
+    targets = {
+        "armour": f"free-standing BFD peak {BFD_TARGET_MM} mm (range-normalised reading "
+        f"{BFD_READING_MM} mm, band 37-60 mm) at {BFD_TIME_US:g} us (band 1000-1300 us); "
+        "no tensile ply failure; E_m 0.5-5 GPa (paper_targets.json bfd)",
+        "filling": f"filling-block indentation {INDENT_TARGET_MM:.2f} mm (band 52.7-66.1 mm; "
+        "paper_targets.json filling_indentation)",
+        "tissue": "thorax bands of paper_targets.json (vc_local, attenuation_pct, "
+        "stage_III_events_us), least squares in band half-widths",
+    }
+    keys = {
+        "armour": ["bfd_peak_mm", "bfd_time_to_peak_us"],
+        "filling": ["filling_indentation_mm"],
+        "tissue": [r["quantity"] for r in rows if r["setup"] == "thorax"],
+    }
+    method = {
+        "armour": f"scipy.optimize.differential_evolution, seed {SEED}, unit cube on the ranges",
+        "filling": "scipy.optimize.minimize_scalar (bounded Brent) over log10 G",
+        "tissue": f"scipy.optimize.differential_evolution, seed {SEED}, sobol init",
+    }
+    files: dict[tuple[str, str], dict] = {}
+    for name, value in values.items():
+        stage = stage_of[name]
+        kind, preset, path, _ = ALL[name]
+        for k, p, pa in [(kind, preset, path), *TIES.get(name, [])]:
+            data = files.setdefault((k, p), presets.load(k, p))
+            e = _entry(data, pa)
+            e["value"] = float(f"{value:.6g}")
+            e["calibrated"] = {
+                "stage": stage,
+                "target": targets[stage],
+                "range": [e["min"], e["max"]],
+                "value": e["value"],
+                "result": {q: result.get(q) for q in keys[stage]},
+                "method": method[stage] + "; tools/calibrate.py",
+                "date": date.today().isoformat(),
+            }
+            if (k, p, pa) != (kind, preset, path):
+                e["calibrated"]["note"] = f"tied to {preset}:{path}"
+    out = []
+    for (k, p), data in files.items():
+        f = PRESETS / k / f"{p}.json"
+        f.write_text(json.dumps(data, indent=2) + "\n")
+        out.append(f)
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("stage", choices=["free_standing"])
-    ap.add_argument("--maxiter", type=int, default=25)
+    ap.add_argument("stage", choices=["all", "armour", "filling", "tissue", "check"])
+    ap.add_argument("--maxiter", type=int, default=40, help="armour generations")
+    ap.add_argument("--tissue-maxiter", type=int, default=5, help="tissue generations")
     ap.add_argument("--write", action="store_true", help="write the values into the preset files")
     args = ap.parse_args()
-    found = calibrate_free_standing(args.maxiter)
-    print(json.dumps(found, indent=2, default=float))
-    if not (
-        found["targets"]["peak_band_mm"][0]
-        <= found["peak_mm"]
-        <= found["targets"]["peak_band_mm"][1]
-    ):
-        print("best fit is outside the peak band: the ranges cannot meet it", file=sys.stderr)
-    if args.write:
-        write_free_standing(found)
-        print(f"wrote {LAMINATE.relative_to(ROOT)}", file=sys.stderr)
+    values = {n: stored_value(n) for n in ALL}
+    stage_of: dict[str, str] = {}
+    if args.stage in ("all", "armour"):
+        found = calibrate_armour(args.maxiter)
+        values.update(found)
+        stage_of.update(dict.fromkeys(found, "armour"))
+    if args.stage in ("all", "filling"):
+        found = calibrate_filling(values)
+        values.update(found)
+        stage_of.update(dict.fromkeys(found, "filling"))
+    if args.stage in ("all", "tissue"):
+        found = calibrate_tissue(values, args.tissue_maxiter)
+        values.update(found)
+        stage_of.update(dict.fromkeys(found, "tissue"))
+    rows = table(values)
+    print(json.dumps({"values": values, "trends": trend_checks(values)}, indent=2, default=float))
+    print(format_paper_table(rows), file=sys.stderr)
+    print("membrane modulus E_m =", f"{membrane_modulus(values) / 1e9:.3g} GPa", file=sys.stderr)
+    if args.write and stage_of:
+        for f in write({n: values[n] for n in stage_of}, stage_of, rows):
+            print(f"wrote {f.relative_to(ROOT)}", file=sys.stderr)
 
 
 if __name__ == "__main__":
+    np.seterr(all="ignore")
     main()

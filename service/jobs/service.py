@@ -49,7 +49,7 @@ def submit_simulation(
     digest = spec_sha256(spec)
     try:
         with db.write() as conn:
-            job_id = queue.insert_job(
+            job = queue.insert_job_row(
                 conn,
                 tenant_id=tenant_id,
                 kind=SIMULATION,
@@ -64,8 +64,7 @@ def submit_simulation(
         if existing is None:
             raise
         return existing, False
-    with db.session() as session:
-        return session.get_one(Job, job_id), True
+    return job, True
 
 
 def _replay(db: Database, tenant_id: int, key: str, request_sha: str) -> Job | None:

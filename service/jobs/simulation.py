@@ -25,9 +25,13 @@ def plugin_versions(spec: object) -> dict[str, str]:
 def run(ctx: kinds.JobContext) -> kinds.Outcome:
     """Solve the job's spec; a SolverError propagates (the worker fails the job at once)."""
     import solver
+    from solver.errors import SpecError
     from solver.spec import parse_spec, spec_sha256
 
-    spec = parse_spec(ctx.payload["spec"])
+    try:
+        spec = parse_spec(ctx.payload["spec"])
+    except SpecError as exc:  # stored valid, refused by this solver version: no retry helps
+        raise kinds.PermanentFailure("invalid_spec", str(exc)) from None
     digest = spec_sha256(spec)
     version = solver.solver_version()
     plugins = plugin_versions(spec)

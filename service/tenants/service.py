@@ -33,8 +33,9 @@ def create_api_key(session: Session, *, tenant_name: str) -> tuple[Tenant, str]:
 
 def tenant_for_key(session: Session, *, key: str) -> Tenant | None:
     """The tenant owning an unrevoked key, or None."""
-    return session.scalar(
-        sa.select(Tenant)
+    row = session.execute(
+        sa.select(Tenant.id, Tenant.name)
         .join(ApiKey, ApiKey.tenant_id == Tenant.id)
         .where(ApiKey.key_sha256 == hash_key(key), ApiKey.revoked_at.is_(None))
-    )
+    ).first()
+    return None if row is None else Tenant(id=row.id, name=row.name)

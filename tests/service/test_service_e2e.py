@@ -21,9 +21,12 @@ import numpy as np
 import pytest
 from svc_helpers import ROOT, extra_pg_database, wait_for, worker_env
 
-pytestmark = pytest.mark.skipif(
-    importlib.util.find_spec("solver.model") is None, reason="solver.model is not there yet"
-)
+pytestmark = [
+    pytest.mark.timeout(600),
+    pytest.mark.skipif(
+        importlib.util.find_spec("solver.model") is None, reason="solver.model is not there yet"
+    ),
+]
 PAPER_B1 = json.loads((ROOT / "examples" / "paper_b1.json").read_text())
 
 

@@ -11,12 +11,15 @@ from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Any
 
+import pytest
 import sqlalchemy as sa
 from svc_helpers import auth, wait_for
 
 from service import queue
 from service.db import Database
 from service.jobs.models import Job, Result
+
+pytestmark = pytest.mark.timeout(300)
 
 
 def submit(db: Database, tenant_id: int, kind: str = "test.sleep", **payload: object) -> str:
@@ -152,3 +155,24 @@ def test_continuations_never_block_a_single_worker(
             "succeeded": 3,
             "sum": 3,
         }
+
+
+def test_workers_stop_when_their_supervisor_is_killed(
+    db: Database, tenant: tuple[int, str], start_workers: Any
+) -> None:
+    job_id = submit(db, tenant[0], seconds=30.0)
+    workers = start_workers(1, BABT_STOP_GRACE_SECONDS="0.3")
+    wait_for(lambda: job(db, job_id).status == "running", 60, "the job to start")
+    child = int(job(db, job_id).worker_id.split(":")[1])
+    workers.proc.kill()
+    workers.proc.wait(10)
+
+    def gone() -> bool:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            return True
+        return False
+
+    wait_for(gone, 20, "the orphaned worker to exit")
+    assert job(db, job_id).status == "queued"  # its lease was released, not left to expire

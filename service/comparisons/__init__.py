@@ -1,0 +1,1 @@
+"""Comparisons: a model run against a measurement, as a queued ``comparison`` job."""

@@ -1,0 +1,46 @@
+"""/v1/comparisons: thin routes over ``comparisons.service`` (sync defs: the thread pool)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Response
+
+from ..auth import CurrentTenant
+from ..deps import DatabaseDep, ReadSession
+from . import service
+from .schemas import ComparisonIn, ComparisonOut
+
+router = APIRouter(prefix="/v1/comparisons", tags=["comparisons"])
+
+
+@router.post("", status_code=202, response_model=ComparisonOut)
+def submit_comparison(
+    body: ComparisonIn, tenant: CurrentTenant, db: DatabaseDep, response: Response
+) -> ComparisonOut:
+    """Queue a comparison of a model (``spec``, run as a child job, or ``job_id``, a succeeded
+    run) with a measurement; poll the ``Location`` for its status and report."""
+    c = service.submit(db, tenant_id=tenant.id, body=body)
+    response.headers["Location"] = f"/v1/comparisons/{c.id}"
+    return c
+
+
+@router.get("/{comparison_id}", response_model=ComparisonOut)
+def get_comparison(
+    comparison_id: str, tenant: CurrentTenant, session: ReadSession
+) -> ComparisonOut:
+    """Status, and once succeeded: ``metrics`` per channel (with per-window metrics),
+    ``failures`` and ``diagnosis`` (API.md)."""
+    return service.describe(session, tenant_id=tenant.id, comparison_id=comparison_id)
+
+
+@router.get(
+    "/{comparison_id}/plot.png",
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}}}},
+)
+def get_plot(
+    comparison_id: str, tenant: CurrentTenant, session: ReadSession, channel: str | None = None
+) -> Response:
+    """PNG of one channel (default: the first compared): model vs test with the repeats'
+    spread, the residual with the noise band, and the flagged windows; 409 while not done."""
+    png = service.plot(session, tenant_id=tenant.id, comparison_id=comparison_id, channel=channel)
+    return Response(png, media_type="image/png")

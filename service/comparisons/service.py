@@ -1,0 +1,250 @@
+"""Comparison logic behind the routes: check the request, queue the ``comparison`` job, read
+its report, draw its plots. The worker side is ``comparisons.kind``.
+
+A comparison with ``spec`` queues one job that spawns the model run as a child simulation and
+continues when it has ended; with ``job_id`` the job reads that succeeded simulation's
+histories. Either way the API process never runs a solve or a comparison.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any, cast
+
+import sqlalchemy as sa
+from sqlalchemy.engine import Connection
+from sqlalchemy.orm import Session
+
+from solver.spec import JobSpec, spec_sha256
+
+from .. import queue
+from ..db import Database, iso_utc, utcnow
+from ..jobs import service as jobs_service
+from ..jobs.models import SUCCEEDED, WAITING, Job, Result
+from ..jobs.simulation import KIND as SIMULATION
+from ..measurements import service as measurements
+from ..measurements.models import Measurement
+from ..problems import Problem
+from . import diagnosis
+from .models import Comparison
+from .schemas import ComparisonIn, ComparisonOptions, ComparisonOut
+
+KIND = "comparison"
+COMPARISONS = cast(sa.Table, Comparison.__table__)
+PLOT_LOCK = threading.Lock()  # pyplot keeps global state: one figure at a time per process
+
+
+def _field(status: int, field: str, message: str, slug: str = "validation-error") -> Problem:
+    return Problem(
+        status, f"{field}: {message}", slug=slug, errors=[{"field": field, "message": message}]
+    )
+
+
+def check_options(session: Session, m: Measurement, opts: ComparisonOptions) -> dict[str, Any]:
+    """The options as stored in the job's payload; a bad one is a 422 naming its field."""
+    known = measurements.channel_names(session, m.id)
+    if opts.channels is not None:
+        seen: set[str] = set()
+        for i, name in enumerate(opts.channels):
+            if name not in known:
+                raise _field(
+                    422,
+                    f"channels[{i}]",
+                    f"the measurement has no channel '{name}' (it has: {', '.join(known)})",
+                )
+            if name in seen:
+                raise _field(422, f"channels[{i}]", f"'{name}' is named twice")
+            seen.add(name)
+    if opts.windows is not None:
+        items = (
+            [(f"windows.{k}", w) for k, w in opts.windows.items()]
+            if isinstance(opts.windows, dict)
+            else [(f"windows[{i}]", w) for i, w in enumerate(opts.windows)]
+        )
+        for where, (start, end) in items:
+            if end is not None and not end > start:
+                raise _field(422, where, f"end {end} us is not after start {start} us")
+    if opts.candidates is not None and not opts.diagnose:
+        raise _field(422, "candidates", "candidates are used only with diagnose: true")
+    if opts.diagnose:
+        diagnosis.check_request(opts.candidates)
+    return opts.model_dump(mode="json")
+
+
+def insert(
+    conn: Connection,
+    *,
+    tenant_id: int,
+    measurement_id: str,
+    options: dict[str, Any],
+    spec: dict[str, Any] | None = None,
+    spec_digest: str | None = None,
+    model_job_id: str | None = None,
+) -> str:
+    """Queue the comparison job and write its row, in the caller's transaction; returns the
+    comparison id."""
+    comparison_id = queue.new_job_id()
+    inserted = queue.insert_job(
+        conn,
+        tenant_id=tenant_id,
+        kind=KIND,
+        payload={
+            "comparison_id": comparison_id,
+            "measurement_id": measurement_id,
+            "spec": spec,
+            "spec_sha256": spec_digest,
+            "model_job_id": model_job_id,
+            **options,
+        },
+        spec_sha256=spec_digest,
+    )
+    job_id: str = inserted if isinstance(inserted, str) else inserted.id
+    conn.execute(
+        COMPARISONS.insert().values(
+            id=comparison_id,
+            tenant_id=tenant_id,
+            measurement_id=measurement_id,
+            job_id=job_id,
+            model_job_id=model_job_id,
+            spec=spec,
+            options=options,
+            created_at=utcnow(),
+        )
+    )
+    return comparison_id
+
+
+def spec_body(spec: JobSpec) -> tuple[dict[str, Any], str]:
+    """The spec as stored (the fields given) and its hash."""
+    return spec.model_dump(mode="json", exclude_unset=True), spec_sha256(spec)
+
+
+def submit(db: Database, *, tenant_id: int, body: ComparisonIn) -> ComparisonOut:
+    if (body.spec is None) == (body.job_id is None):
+        raise _field(422, "spec", "give either 'spec' (a model to run) or 'job_id' (a run)")
+    with db.session() as session:
+        m = measurements.get_measurement(
+            session, tenant_id=tenant_id, measurement_id=body.measurement_id
+        )
+        options = check_options(session, m, body)
+        options = {k: options[k] for k in ComparisonOptions.model_fields}
+        if body.job_id is not None:
+            check_model_job(session, tenant_id=tenant_id, job_id=body.job_id)
+    spec, digest = spec_body(body.spec) if body.spec is not None else (None, None)
+    with db.write() as conn:
+        comparison_id = insert(
+            conn,
+            tenant_id=tenant_id,
+            measurement_id=m.id,
+            options=options,
+            spec=spec,
+            spec_digest=digest,
+            model_job_id=body.job_id,
+        )
+    with db.session() as session:
+        return describe(session, tenant_id=tenant_id, comparison_id=comparison_id)
+
+
+def check_model_job(session: Session, *, tenant_id: int, job_id: str) -> Job:
+    """The tenant's succeeded simulation ``job_id``: 404 unknown, 422 another kind, 409 not
+    (yet) succeeded."""
+    job = jobs_service.get_job(session, tenant_id=tenant_id, job_id=job_id)
+    if job.kind != SIMULATION:
+        raise _field(422, "job_id", f"job {job_id} is a {job.kind} job, not a simulation")
+    if job.status != SUCCEEDED:
+        shown = "running" if job.status == WAITING else job.status
+        raise Problem(
+            409,
+            f"job {job_id} is {shown}; compare it once it has succeeded",
+            slug="result-not-ready",
+            job_status=shown,
+        )
+    return job
+
+
+def get_comparison(session: Session, *, tenant_id: int, comparison_id: str) -> Comparison:
+    c = session.scalar(
+        sa.select(Comparison).where(
+            Comparison.id == comparison_id, Comparison.tenant_id == tenant_id
+        )
+    )
+    if c is None:
+        raise Problem(404, f"no comparison {comparison_id}", slug="not-found")
+    return c
+
+
+def job_and_report(session: Session, c: Comparison) -> tuple[Job, dict[str, Any] | None]:
+    """The comparison's job and, once it has succeeded, its report."""
+    job = session.get_one(Job, c.job_id)
+    if job.status != SUCCEEDED or job.result_id is None:
+        return job, None
+    return job, session.get_one(Result, job.result_id).summary
+
+
+def out(c: Comparison, job: Job, report: dict[str, Any] | None) -> ComparisonOut:
+    report = report or {}
+    return ComparisonOut(
+        id=c.id,
+        status="running" if job.status == WAITING else job.status,  # type: ignore[arg-type]
+        progress=job.progress,
+        stage=job.stage,
+        job_id=job.id,
+        measurement_id=c.measurement_id,
+        model_job_id=report.get("model_job_id", c.model_job_id),
+        created_at=iso_utc(c.created_at),
+        finished_at=iso_utc(job.finished_at),
+        error=job.error,
+        options=c.options,
+        metrics=report.get("metrics"),
+        failures=report.get("failures"),
+        diagnosis=report.get("diagnosis"),
+        stage_windows_us=report.get("stage_windows_us"),
+        conventions=report.get("conventions"),
+    )
+
+
+def describe(session: Session, *, tenant_id: int, comparison_id: str) -> ComparisonOut:
+    c = get_comparison(session, tenant_id=tenant_id, comparison_id=comparison_id)
+    job, report = job_and_report(session, c)
+    return out(c, job, report)
+
+
+def finished_report(session: Session, c: Comparison) -> dict[str, Any]:
+    """The report of a succeeded comparison; 409 while it has not succeeded."""
+    job, report = job_and_report(session, c)
+    if report is None:
+        shown = "running" if job.status == WAITING else job.status
+        raise Problem(
+            409,
+            f"comparison {c.id} is {shown}; its report exists once it has succeeded",
+            slug="result-not-ready",
+            job_status=shown,
+        )
+    return report
+
+
+def plot(session: Session, *, tenant_id: int, comparison_id: str, channel: str | None) -> bytes:
+    """PNG of one compared channel: model vs test (with spread), residual, flagged windows."""
+    from solver.validation.plots import plot_channel
+
+    c = get_comparison(session, tenant_id=tenant_id, comparison_id=comparison_id)
+    report = finished_report(session, c)
+    compared = list(report.get("metrics") or {})
+    name = channel if channel is not None else (compared[0] if compared else None)
+    if name is None or name not in compared:
+        raise Problem(
+            404,
+            f"comparison {c.id} has no channel '{channel}' (it compared: {', '.join(compared)})",
+            slug="not-found",
+        )
+    model = jobs_service.get_histories(
+        session,
+        tenant_id=tenant_id,
+        job_id=report["model_job_id"],
+        shot=int(report.get("shot", 1)),
+        channels=[name],
+    )
+    m = measurements.get_measurement(session, tenant_id=tenant_id, measurement_id=c.measurement_id)
+    channels = measurements.load_channels(session, m)
+    with PLOT_LOCK:
+        return plot_channel(model, channels, name, failures=report.get("failures") or [])

@@ -1,0 +1,1 @@
+"""The effect catalog over HTTP (``GET /v1/effects``)."""

@@ -1,0 +1,193 @@
+"""/v1/measurements: upload (multipart file or JSON channels) and read back.
+
+The upload route reads the body itself (one route, two content types); parsing and storing
+run in the thread pool so that a large file never holds the event loop.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from fastapi import APIRouter, Request, Response
+from pydantic import ValidationError
+from starlette.concurrency import run_in_threadpool
+from starlette.datastructures import UploadFile
+
+from solver.validation.channelset import MAX_UPLOAD_BYTES
+
+from ..auth import CurrentTenant
+from ..deps import DatabaseDep, ReadSession
+from ..problems import Problem, validation_errors
+from . import json_channels, service
+from .schemas import MeasurementJsonIn, MeasurementOut
+
+router = APIRouter(prefix="/v1/measurements", tags=["measurements"])
+
+UPLOAD_BODY_LIMIT = MAX_UPLOAD_BYTES + (1 << 20)
+"""Body limit of uploads: the 50 MiB file plus room for the multipart envelope and mapping."""
+
+
+def _inline(schema: dict[str, Any]) -> dict[str, Any]:
+    """A JSON schema with its ``$defs`` written in place (OpenAPI resolves ``#`` elsewhere)."""
+    defs = schema.pop("$defs", {})
+
+    def walk(node: Any) -> Any:
+        if isinstance(node, dict):
+            ref = node.get("$ref", "")
+            if ref.startswith("#/$defs/"):
+                return walk(defs[ref.removeprefix("#/$defs/")])
+            return {k: walk(v) for k, v in node.items()}
+        if isinstance(node, list):
+            return [walk(v) for v in node]
+        return node
+
+    return walk(schema)
+
+
+_OPENAPI_BODY: dict[str, Any] = {
+    "requestBody": {
+        "required": True,
+        "content": {
+            "multipart/form-data": {
+                "schema": {
+                    "type": "object",
+                    "required": ["file"],
+                    "properties": {
+                        "file": {"type": "string", "format": "binary"},
+                        "mapping": {
+                            "type": "string",
+                            "description": "JSON object: the file's channel names or codes "
+                            "to ours (ISO-MME, LS-DYNA; renames for CSV)",
+                        },
+                        "name": {"type": "string"},
+                        "format": {
+                            "type": "string",
+                            "enum": ["csv", "iso-mme", "nodout", "elout", "binout"],
+                            "description": "detected from the content when left out",
+                        },
+                    },
+                }
+            },
+            "application/json": {"schema": _inline(MeasurementJsonIn.model_json_schema())},
+        },
+    }
+}
+
+
+@router.post("", status_code=201, response_model=MeasurementOut, openapi_extra=_OPENAPI_BODY)
+async def create_measurement(
+    request: Request, tenant: CurrentTenant, db: DatabaseDep, response: Response
+) -> MeasurementOut:
+    """Store a measurement: a file (CSV, ISO-MME zip, LS-DYNA nodout/elout/binout) with an
+    optional ``mapping``, or JSON channels. A broken file is a 422 naming file, line and
+    field, and nothing is stored."""
+    content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if content_type in ("multipart/form-data", "application/x-www-form-urlencoded"):
+        stored = await _from_multipart(request, tenant.id, db)
+    elif content_type == "application/json":
+        stored = await _from_json(request, tenant.id, db)
+    else:
+        raise Problem(
+            415,
+            "send the file as multipart/form-data (field 'file') or channels as application/json",
+            slug="unsupported-media-type",
+        )
+    response.headers["Location"] = f"/v1/measurements/{stored.id}"
+    return stored
+
+
+async def _from_multipart(request: Request, tenant_id: int, db: Any) -> MeasurementOut:
+    form = await request.form(max_files=1, max_fields=8)
+    try:
+        upload = form.get("file")
+        if not isinstance(upload, UploadFile):
+            raise Problem(
+                422,
+                "file: the multipart body has no file part named 'file'",
+                slug="validation-error",
+                errors=[{"field": "file", "message": "required"}],
+            )
+        filename = (upload.filename or "upload").rsplit("/", 1)[-1]
+        data = await upload.read(MAX_UPLOAD_BYTES + 1)
+        if len(data) > MAX_UPLOAD_BYTES:
+            raise service.too_large(len(data), filename)
+        fields = {k: form.get(k) for k in ("mapping", "name", "format")}
+        texts = {k: v if isinstance(v, str) else None for k, v in fields.items()}
+    finally:
+        await form.close()
+    mapping = service.parse_mapping(texts["mapping"])
+    fmt = texts["format"] or None
+
+    def parse_and_store() -> MeasurementOut:
+        channels = service.read_upload(data, filename=filename, mapping=mapping, format=fmt)
+        m_id = service.store(
+            db,
+            tenant_id=tenant_id,
+            channels=channels,
+            name=texts["name"] or filename,
+            format=channels.format or fmt or "",
+            source_filename=filename,
+            sha256=service.sha256_bytes(data),
+            mapping=mapping,
+        )
+        with db.session() as session:
+            return service.out(
+                service.get_measurement(session, tenant_id=tenant_id, measurement_id=m_id), channels
+            )
+
+    return await run_in_threadpool(parse_and_store)
+
+
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a JSON number")
+
+
+async def _from_json(request: Request, tenant_id: int, db: Any) -> MeasurementOut:
+    raw = await request.body()
+
+    def parse_and_store() -> MeasurementOut:
+        try:
+            data = json.loads(raw, parse_constant=_refuse_constant)
+        except ValueError as exc:
+            raise Problem(
+                400,
+                f"the body is not valid JSON: {exc}",
+                slug="malformed-json",
+                errors=[{"field": "(body)", "message": str(exc)}],
+            ) from None
+        try:
+            body = MeasurementJsonIn.model_validate(data)
+        except ValidationError as exc:
+            fields = validation_errors([dict(e) for e in exc.errors()])
+            raise Problem(
+                422,
+                "; ".join(f"{e['field']}: {e['message']}" for e in fields[:5]),
+                slug="validation-error",
+                errors=fields,
+            ) from None
+        channels = json_channels.channel_set(body)
+        m_id = service.store(
+            db,
+            tenant_id=tenant_id,
+            channels=channels,
+            name=body.name,
+            format="json",
+            source_filename=None,
+            sha256=service.sha256_json(data),
+            mapping=None,
+        )
+        with db.session() as session:
+            m = service.get_measurement(session, tenant_id=tenant_id, measurement_id=m_id)
+            return service.out(m, channels)
+
+    return await run_in_threadpool(parse_and_store)
+
+
+@router.get("/{measurement_id}", response_model=MeasurementOut)
+def get_measurement(
+    measurement_id: str, tenant: CurrentTenant, session: ReadSession
+) -> MeasurementOut:
+    """The measurement and its channels (name, SI unit, samples, time span, CFC, sigma,
+    repeats, missing samples)."""
+    return service.describe(session, tenant_id=tenant.id, measurement_id=measurement_id)

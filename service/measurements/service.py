@@ -1,0 +1,202 @@
+"""Measurement logic: read an upload (any format of ``solver.validation``), store it, read it.
+
+Nothing half-imported is stored: the whole file is parsed first, then the measurement and all
+its channels are written in one transaction. Every lookup is scoped to the tenant (another
+tenant's id is not found).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+from typing import Any, cast
+
+import rfc8785
+import sqlalchemy as sa
+from sqlalchemy.orm import Session
+
+from solver.validation import MeasurementError, read_measurement
+from solver.validation.channelset import MAX_UPLOAD_BYTES, ChannelSet
+from solver.validation.readers import FORMATS
+
+from .. import queue
+from ..db import Database, iso_utc, utcnow
+from ..problems import Problem
+from . import codec
+from .models import Measurement, MeasurementChannel
+from .schemas import MeasurementOut
+
+log = logging.getLogger(__name__)
+MEASUREMENTS = cast(sa.Table, Measurement.__table__)
+CHANNELS = cast(sa.Table, MeasurementChannel.__table__)
+
+
+def too_large(size: int, filename: str) -> Problem:
+    return Problem(
+        413,
+        f"{filename}: file is {size / 2**20:.1f} MiB; the limit is {MAX_UPLOAD_BYTES // 2**20} MiB",
+        slug="upload-too-large",
+    )
+
+
+def parse_mapping(text: str | None) -> dict[str, Any] | None:
+    """The ``mapping`` form field: a JSON object, or absent."""
+    if text is None or not text.strip():
+        return None
+    try:
+        mapping = json.loads(text)
+    except ValueError as exc:
+        raise _field_problem("mapping", f"not valid JSON: {exc}") from None
+    if not isinstance(mapping, dict):
+        raise _field_problem("mapping", "must be a JSON object from file channels to ours")
+    return mapping
+
+
+def _field_problem(field: str, message: str) -> Problem:
+    return Problem(
+        422,
+        f"{field}: {message}",
+        slug="validation-error",
+        errors=[{"field": field, "message": message}],
+    )
+
+
+def read_upload(
+    data: bytes, *, filename: str, mapping: dict[str, Any] | None, format: str | None
+) -> ChannelSet:
+    """Parse an uploaded file; a broken one is a 422 naming its file, line and field."""
+    if len(data) > MAX_UPLOAD_BYTES:
+        raise too_large(len(data), filename)
+    if format is not None and format not in FORMATS:
+        raise _field_problem("format", f"'{format}' is not one of {', '.join(FORMATS)}")
+    try:
+        channels = read_measurement(data, mapping=mapping, format=format, name=filename)
+    except MeasurementError as exc:
+        raise measurement_problem(exc) from None
+    except Exception as exc:  # a reader's library choked: still the file's fault
+        log.warning("reading %s failed: %r", filename, exc)
+        raise Problem(
+            422,
+            f"{filename}: cannot be read as a measurement: {type(exc).__name__}: {exc}",
+            slug="bad-measurement",
+            file=filename,
+            line=None,
+            field=None,
+            errors=[{"field": "file", "message": str(exc)}],
+        ) from None
+    if not channels.channels:
+        raise Problem(
+            422,
+            f"{filename}: no channels were read (a mapping names which channels to take)",
+            slug="bad-measurement",
+            file=filename,
+            line=None,
+            field=None,
+            errors=[{"field": "mapping", "message": "no channels were read"}],
+        )
+    return channels
+
+
+def measurement_problem(exc: MeasurementError) -> Problem:
+    field = exc.field
+    return Problem(
+        422,
+        str(exc),
+        slug="bad-measurement",
+        file=exc.file,
+        line=exc.line,
+        field=field,
+        errors=[{"field": field if field else "file", "message": str(exc)}],
+    )
+
+
+def store(
+    db: Database,
+    *,
+    tenant_id: int,
+    channels: ChannelSet,
+    name: str | None,
+    format: str,
+    source_filename: str | None,
+    sha256: str,
+    mapping: dict[str, Any] | None,
+) -> str:
+    """Write the measurement and every channel in one transaction; returns its id."""
+    measurement_id = queue.new_job_id()
+    rows = codec.encode(measurement_id, channels)
+    with db.write() as conn:
+        conn.execute(
+            MEASUREMENTS.insert().values(
+                id=measurement_id,
+                tenant_id=tenant_id,
+                name=name,
+                format=format[:32],
+                source_filename=None if source_filename is None else source_filename[:255],
+                sha256=sha256,
+                n_channels=len(rows),
+                mapping=mapping,
+                created_at=utcnow(),
+            )
+        )
+        conn.execute(CHANNELS.insert(), rows)
+    return measurement_id
+
+
+def sha256_bytes(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def sha256_json(body: Any) -> str:
+    return hashlib.sha256(rfc8785.dumps(body)).hexdigest()
+
+
+def get_measurement(session: Session, *, tenant_id: int, measurement_id: str) -> Measurement:
+    m = session.scalar(
+        sa.select(Measurement).where(
+            Measurement.id == measurement_id, Measurement.tenant_id == tenant_id
+        )
+    )
+    if m is None:
+        raise Problem(404, f"no measurement {measurement_id}", slug="not-found")
+    return m
+
+
+def channel_names(session: Session, measurement_id: str) -> list[str]:
+    return list(
+        session.scalars(
+            sa.select(MeasurementChannel.name)
+            .where(MeasurementChannel.measurement_id == measurement_id)
+            .order_by(MeasurementChannel.position)
+        )
+    )
+
+
+def load_channels(session: Session, m: Measurement) -> ChannelSet:
+    """The stored measurement as the ChannelSet the comparison reads."""
+    rows = session.scalars(
+        sa.select(MeasurementChannel)
+        .where(MeasurementChannel.measurement_id == m.id)
+        .order_by(MeasurementChannel.position)
+    )
+    try:
+        return codec.decode(rows, source=m.source_filename or m.name or m.id, format=m.format)
+    except codec.CorruptMeasurement as exc:
+        raise Problem(500, str(exc), slug="corrupt-measurement") from None
+
+
+def out(m: Measurement, channels: ChannelSet) -> MeasurementOut:
+    return MeasurementOut(
+        id=m.id,
+        name=m.name,
+        format=m.format,
+        source_filename=m.source_filename,
+        sha256=m.sha256,
+        created_at=iso_utc(m.created_at),
+        channels=[c.to_json() for c in channels.channels.values()],
+    )
+
+
+def describe(session: Session, *, tenant_id: int, measurement_id: str) -> MeasurementOut:
+    m = get_measurement(session, tenant_id=tenant_id, measurement_id=measurement_id)
+    return out(m, load_channels(session, m))

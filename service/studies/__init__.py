@@ -1,0 +1,1 @@
+"""Studies: one measurement and a sequence of model revisions, each run and scored."""

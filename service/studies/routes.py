@@ -1,0 +1,55 @@
+"""/v1/studies: thin routes over ``studies.service`` (sync defs: the thread pool)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Response
+
+from ..auth import CurrentTenant
+from ..deps import DatabaseDep, ReadSession
+from . import service
+from .schemas import RevisionIn, RevisionOut, StudyIn, StudyOut
+
+router = APIRouter(prefix="/v1/studies", tags=["studies"])
+
+
+@router.post("", status_code=201, response_model=StudyOut)
+def create_study(
+    body: StudyIn, tenant: CurrentTenant, db: DatabaseDep, response: Response
+) -> StudyOut:
+    """A study of one measurement; revision 0 (the spec as given) is queued to run and score."""
+    study = service.create(db, tenant_id=tenant.id, body=body)
+    response.headers["Location"] = f"/v1/studies/{study.id}"
+    return study
+
+
+@router.get("/{study_id}", response_model=StudyOut)
+def get_study(study_id: str, tenant: CurrentTenant, session: ReadSession) -> StudyOut:
+    """Every revision with its status, metrics and score, and the error history table."""
+    return service.describe(session, tenant_id=tenant.id, study_id=study_id)
+
+
+@router.post("/{study_id}/revisions", status_code=202, response_model=RevisionOut)
+def add_revision(
+    study_id: str, body: RevisionIn, tenant: CurrentTenant, db: DatabaseDep, response: Response
+) -> RevisionOut:
+    """Queue the next revision: revision 0's spec with ``spec_patch`` merged (RFC 7386) and
+    ``effects`` added; a merged spec that breaks a rule is a 422 naming the field."""
+    rev = service.add_revision(db, tenant_id=tenant.id, study_id=study_id, body=body)
+    response.headers["Location"] = f"/v1/studies/{study_id}/revisions/{rev.n}"
+    return rev
+
+
+@router.get("/{study_id}/revisions/{n}", response_model=RevisionOut)
+def get_revision(study_id: str, n: int, tenant: CurrentTenant, session: ReadSession) -> RevisionOut:
+    return service.describe_revision(session, tenant_id=tenant.id, study_id=study_id, n=n)
+
+
+@router.get(
+    "/{study_id}/error-history.png",
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}}}},
+)
+def get_error_history_png(study_id: str, tenant: CurrentTenant, session: ReadSession) -> Response:
+    """PNG of NRMSE per channel against revision number; 409 until a revision is scored."""
+    png = service.error_history_png(session, tenant_id=tenant.id, study_id=study_id)
+    return Response(png, media_type="image/png")

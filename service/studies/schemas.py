@@ -1,0 +1,83 @@
+"""What /v1/studies takes and answers."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from solver.spec import EffectUse, JobSpec
+from solver.validation.channelset import MAX_CHANNELS
+
+from ..comparisons.schemas import Windows
+from ..jobs.schemas import Status
+
+
+class StudyIn(BaseModel):
+    """A measurement and the base spec (revision 0); ``channels``, ``windows`` and ``shot``
+    apply to every revision's comparison."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    measurement_id: str
+    spec: JobSpec
+    name: Annotated[str, Field(max_length=200)] | None = None
+    channels: Annotated[list[str], Field(min_length=1, max_length=MAX_CHANNELS)] | None = None
+    windows: Windows | None = None
+    shot: Annotated[int, Field(ge=1, le=20)] = 1
+
+
+class RevisionIn(BaseModel):
+    """Revision n: the study's spec with ``spec_patch`` (RFC 7386) merged in, then ``effects``
+    added (an effect of the same name is replaced)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    effects: Annotated[list[EffectUse], Field(max_length=32)] = Field(default_factory=list)
+    spec_patch: dict[str, Any] | None = None
+    note: Annotated[str, Field(max_length=2000)] | None = None
+
+
+class Score(BaseModel):
+    nrmse_pct: dict[str, float | None]
+    iso18571: dict[str, float | None]
+
+
+class RevisionOut(BaseModel):
+    n: int
+    effects: list[dict[str, Any]]
+    spec_patch: dict[str, Any] | None
+    note: str | None
+    status: Status
+    comparison_id: str
+    job_id: str
+    created_at: str | None
+    error: dict[str, Any] | None
+    metrics: dict[str, Any] | None
+    failures: int | None
+    score: Score | None
+
+
+class ErrorHistoryRow(BaseModel):
+    n: int
+    note: str | None
+    nrmse_pct: dict[str, float | None]
+    iso18571: dict[str, float | None]
+
+
+class ErrorHistory(BaseModel):
+    """The scored revisions in order: per channel NRMSE [%] and ISO/TS 18571 R."""
+
+    channels: list[str]
+    rows: list[ErrorHistoryRow]
+
+
+class StudyOut(BaseModel):
+    id: str
+    name: str | None
+    measurement_id: str
+    spec: dict[str, Any]
+    options: dict[str, Any]
+    created_at: str | None
+    revisions: list[RevisionOut]
+    error_history: ErrorHistory

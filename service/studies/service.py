@@ -1,0 +1,260 @@
+"""Study logic: a measurement and a sequence of model revisions, each run and scored.
+
+Revision 0 is the study's spec as given. Revision n > 0 is that spec with the revision's
+``spec_patch`` (RFC 7386) merged in and then its ``effects`` added (an effect already named is
+replaced), so every revision is stated against revision 0 and does not depend on the order
+revisions were made. Each revision is a comparison (``comparisons.service``) of its spec with
+the study's measurement; its score is the comparison's per-channel NRMSE [%] and ISO/TS 18571 R.
+A merged spec that breaks a rule of SPEC.md is a 422 naming the field, and nothing is stored.
+"""
+
+from __future__ import annotations
+
+from typing import Any, cast
+
+import sqlalchemy as sa
+from sqlalchemy.orm import Session
+
+from solver.errors import SpecError
+from solver.spec import JobSpec, parse_spec
+
+from .. import queue
+from ..comparisons import service as comparisons
+from ..comparisons.models import Comparison
+from ..comparisons.schemas import ComparisonOptions
+from ..db import Database, iso_utc, utcnow
+from ..jobs.models import WAITING
+from ..measurements import service as measurements
+from ..problems import Problem
+from .merge_patch import merge_patch
+from .models import Study, StudyRevision
+from .schemas import (
+    ErrorHistory,
+    ErrorHistoryRow,
+    RevisionIn,
+    RevisionOut,
+    Score,
+    StudyIn,
+    StudyOut,
+)
+
+STUDIES = cast(sa.Table, Study.__table__)
+REVISIONS = cast(sa.Table, StudyRevision.__table__)
+_INSERT_TRIES = 5
+
+
+def _spec_effects(spec: dict[str, Any]) -> list[dict[str, Any]]:
+    return [dict(e) for e in spec.get("effects") or []]
+
+
+def create(db: Database, *, tenant_id: int, body: StudyIn) -> StudyOut:
+    """A new study with revision 0 (the spec as given) queued for its run and score."""
+    with db.session() as session:
+        m = measurements.get_measurement(
+            session, tenant_id=tenant_id, measurement_id=body.measurement_id
+        )
+        opts = ComparisonOptions(channels=body.channels, windows=body.windows, shot=body.shot)
+        options = comparisons.check_options(session, m, opts)
+    spec, digest = comparisons.spec_body(body.spec)
+    study_id = queue.new_job_id()
+    with db.write() as conn:
+        conn.execute(
+            STUDIES.insert().values(
+                id=study_id,
+                tenant_id=tenant_id,
+                measurement_id=m.id,
+                name=body.name,
+                spec=spec,
+                options=options,
+                created_at=utcnow(),
+            )
+        )
+        comparison_id = comparisons.insert(
+            conn,
+            tenant_id=tenant_id,
+            measurement_id=m.id,
+            options=options,
+            spec=spec,
+            spec_digest=digest,
+        )
+        conn.execute(
+            REVISIONS.insert().values(
+                study_id=study_id,
+                n=0,
+                effects=_spec_effects(spec),
+                spec_patch=None,
+                spec=spec,
+                note="the spec as given",
+                comparison_id=comparison_id,
+                created_at=utcnow(),
+            )
+        )
+    with db.session() as session:
+        return describe(session, tenant_id=tenant_id, study_id=study_id)
+
+
+def revision_spec(base: dict[str, Any], body: RevisionIn) -> JobSpec:
+    """Revision 0's spec with the patch merged in and the effects added; 422 naming the field
+    of the merged spec that breaks a rule."""
+    merged = merge_patch(base, body.spec_patch) if body.spec_patch is not None else dict(base)
+    if body.effects:
+        by_name = {e["name"]: e for e in _spec_effects(merged) if isinstance(e, dict)}
+        for use in body.effects:
+            by_name[use.name] = use.model_dump(mode="json")
+        merged["effects"] = list(by_name.values())
+    try:
+        return parse_spec(merged)
+    except SpecError as exc:
+        message = f"the revised spec breaks a rule: {exc.message}"
+        raise Problem(
+            422,
+            f"{exc.field}: {message}",
+            slug="validation-error",
+            errors=[{"field": exc.field, "message": message}],
+        ) from None
+
+
+def get_study(session: Session, *, tenant_id: int, study_id: str) -> Study:
+    study = session.scalar(
+        sa.select(Study).where(Study.id == study_id, Study.tenant_id == tenant_id)
+    )
+    if study is None:
+        raise Problem(404, f"no study {study_id}", slug="not-found")
+    return study
+
+
+def add_revision(db: Database, *, tenant_id: int, study_id: str, body: RevisionIn) -> RevisionOut:
+    """Queue revision n (the next number) for its run and score."""
+    with db.session() as session:
+        study = get_study(session, tenant_id=tenant_id, study_id=study_id)
+    spec, digest = comparisons.spec_body(revision_spec(study.spec, body))
+    for attempt in range(_INSERT_TRIES):
+        try:
+            with db.write() as conn:
+                n = conn.execute(
+                    sa.select(sa.func.coalesce(sa.func.max(REVISIONS.c.n), -1) + 1).where(
+                        REVISIONS.c.study_id == study.id
+                    )
+                ).scalar_one()
+                comparison_id = comparisons.insert(
+                    conn,
+                    tenant_id=tenant_id,
+                    measurement_id=study.measurement_id,
+                    options=study.options,
+                    spec=spec,
+                    spec_digest=digest,
+                )
+                conn.execute(
+                    REVISIONS.insert().values(
+                        study_id=study.id,
+                        n=n,
+                        effects=_spec_effects(spec),
+                        spec_patch=body.spec_patch,
+                        spec=spec,
+                        note=body.note,
+                        comparison_id=comparison_id,
+                        created_at=utcnow(),
+                    )
+                )
+            break
+        except sa.exc.IntegrityError:  # another revision took this number at the same time
+            if attempt == _INSERT_TRIES - 1:
+                raise
+    with db.session() as session:
+        return describe_revision(session, tenant_id=tenant_id, study_id=study.id, n=n)
+
+
+def _score(report: dict[str, Any] | None) -> Score | None:
+    if report is None:
+        return None
+    metrics = report.get("metrics") or {}
+    return Score(
+        nrmse_pct={ch: m.get("nrmse_pct") for ch, m in metrics.items()},
+        iso18571={ch: (m.get("iso18571") or {}).get("R") for ch, m in metrics.items()},
+    )
+
+
+def _revision_out(session: Session, rev: StudyRevision) -> RevisionOut:
+    c = session.get_one(Comparison, rev.comparison_id)
+    job, report = comparisons.job_and_report(session, c)
+    return RevisionOut(
+        n=rev.n,
+        effects=rev.effects,
+        spec_patch=rev.spec_patch,
+        note=rev.note,
+        status="running" if job.status == WAITING else job.status,  # type: ignore[arg-type]
+        comparison_id=c.id,
+        job_id=job.id,
+        created_at=iso_utc(rev.created_at),
+        error=job.error,
+        metrics=None if report is None else report.get("metrics"),
+        failures=None if report is None else len(report.get("failures") or []),
+        score=_score(report),
+    )
+
+
+def _revisions(session: Session, study_id: str) -> list[StudyRevision]:
+    return list(
+        session.scalars(
+            sa.select(StudyRevision)
+            .where(StudyRevision.study_id == study_id)
+            .order_by(StudyRevision.n)
+        )
+    )
+
+
+def error_history(revisions: list[RevisionOut]) -> ErrorHistory:
+    """The scored revisions as a table: one row per revision, a column per channel."""
+    rows = [
+        ErrorHistoryRow(n=r.n, note=r.note, nrmse_pct=r.score.nrmse_pct, iso18571=r.score.iso18571)
+        for r in revisions
+        if r.score is not None
+    ]
+    channels: list[str] = []
+    for row in rows:
+        channels += [ch for ch in row.nrmse_pct if ch not in channels]
+    return ErrorHistory(channels=channels, rows=rows)
+
+
+def describe(session: Session, *, tenant_id: int, study_id: str) -> StudyOut:
+    study = get_study(session, tenant_id=tenant_id, study_id=study_id)
+    revisions = [_revision_out(session, r) for r in _revisions(session, study.id)]
+    return StudyOut(
+        id=study.id,
+        name=study.name,
+        measurement_id=study.measurement_id,
+        spec=study.spec,
+        options=study.options,
+        created_at=iso_utc(study.created_at),
+        revisions=revisions,
+        error_history=error_history(revisions),
+    )
+
+
+def describe_revision(session: Session, *, tenant_id: int, study_id: str, n: int) -> RevisionOut:
+    study = get_study(session, tenant_id=tenant_id, study_id=study_id)
+    rev = session.scalar(
+        sa.select(StudyRevision).where(StudyRevision.study_id == study.id, StudyRevision.n == n)
+    )
+    if rev is None:
+        raise Problem(404, f"study {study_id} has no revision {n}", slug="not-found")
+    return _revision_out(session, rev)
+
+
+def error_history_png(session: Session, *, tenant_id: int, study_id: str) -> bytes:
+    """PNG of NRMSE per channel against revision; 409 until a revision has been scored."""
+    from solver.validation import plots
+
+    history = describe(session, tenant_id=tenant_id, study_id=study_id).error_history
+    if not history.rows:
+        raise Problem(
+            409,
+            f"study {study_id} has no scored revision yet",
+            slug="result-not-ready",
+        )
+    series: dict[str, list[float]] = {}
+    for ch in history.channels:
+        values = [row.nrmse_pct.get(ch) for row in history.rows]
+        series[ch] = [float("nan") if v is None else float(v) for v in values]
+    with comparisons.PLOT_LOCK:
+        return plots.plot_error_history([row.n for row in history.rows], series)

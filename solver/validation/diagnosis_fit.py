@@ -1,0 +1,197 @@
+"""Screen and fit of candidate effects (VALIDATION.md 5, steps 1-2).
+
+Parameters are handled in normalised form ``u = (theta - min)/(max - min)`` in [0, 1].
+
+- Probe [A]: every parameter whose default sits at a bound of its range (a strength that is
+  off there) moves a quarter of its range away from it; interior defaults (shapes such as a
+  time constant) stay. If no parameter is at a bound the first moves a quarter of its range
+  toward its farther bound. A derivative at off would miss effects that start at zero (a gap).
+- Screen: the probe's signature ``s = y(probe) - y(off)`` against the baseline residual, after
+  whitening (``diagnosis_likelihood``); the best step along it, ``a = -<w, s_w>/|s_w|^2``
+  clipped to [0, 1/PROBE_FRACTION] (from off to the far end of the range), gives the screen's
+  chi2 reduction and the fit's starting point ``u0 = off + a (probe - off)``.
+- Fit: a bounded Gauss-Newton/trust-region iteration done in rounds, so that every round's
+  solves can run in parallel (or as child jobs): a round evaluates a trial point and its
+  forward-difference neighbours ``u + h e_i``; the trial is accepted when its chi2 is lower;
+  the next trial minimises the linearised whitened residual ``|w + J (u - u_c)|`` over the
+  box ``[0, 1] & |u - u_c| <= radius`` with ``scipy.optimize.least_squares`` (trf); the radius
+  follows the ratio rho of actual to predicted chi2 reduction (below 0.25: a quarter of the
+  step; above 0.75 at the box's edge: doubled) [L: Nocedal & Wright, Numerical Optimization
+  (2006) ch. 4 and 10]. Candidates far behind the leader stop early (``PRUNE_BIC``). The Jacobian at the accepted point
+  gives the covariance ``s^2 (J^T J)^-1`` with ``s^2 = max(1, chi2/(N - k))``.
+- Identifiability: singular values of J (normalised parameters); when the smallest is below
+  ``IDENTIFIABLE_RATIO`` of the largest, the parameters are not separately identifiable and the
+  identifiable combination (the leading right singular vector) is reported with its interval.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+PROBE_FRACTION = 0.25
+PRUNE_BIC = 100.0  # a fit this far (in chi2) behind the best after a round stops [A]
+FD_STEP = 0.05  # forward-difference step, fraction of the range
+START_RADIUS = 0.5
+MIN_STEP = 0.01
+MAX_TRIAL_ROUNDS = 5  # trial points after the first (each round: 1 + k solves)
+IDENTIFIABLE_RATIO = 0.1
+Z95 = 1.959964
+
+
+def _span(effect) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.array([p.min for p in effect.params], dtype=float)
+    hi = np.array([p.max for p in effect.params], dtype=float)
+    return lo, hi
+
+
+def to_params(effect, u: np.ndarray) -> dict[str, float]:
+    lo, hi = _span(effect)
+    theta = lo + np.clip(u, 0.0, 1.0) * (hi - lo)
+    return {p.name: float(f"{v:.6g}") for p, v in zip(effect.params, theta, strict=True)}
+
+
+def to_u(effect, params: dict[str, float]) -> np.ndarray:
+    lo, hi = _span(effect)
+    theta = np.array([params.get(p.name, p.default) for p in effect.params], dtype=float)
+    return (theta - lo) / (hi - lo)
+
+
+def off_u(effect) -> np.ndarray:
+    return to_u(effect, effect.defaults())
+
+
+def probe_u(effect) -> np.ndarray:
+    """The probe point (module docstring)."""
+    u0 = off_u(effect)
+    u = u0.copy()
+    moved = False
+    for i, ui in enumerate(u0):
+        if ui <= 1e-12:
+            u[i] = PROBE_FRACTION
+            moved = True
+        elif ui >= 1.0 - 1e-12:
+            u[i] = 1.0 - PROBE_FRACTION
+            moved = True
+    if not moved and u.size:
+        u[0] = u0[0] + PROBE_FRACTION if u0[0] < 0.5 else u0[0] - PROBE_FRACTION
+    return u
+
+
+def screen_step(w_base: np.ndarray, s_w: np.ndarray) -> tuple[float, float]:
+    """Best step a along a whitened signature and the chi2 reduction it gives."""
+    ss = float(s_w @ s_w)
+    if ss <= 0.0:
+        return 0.0, 0.0
+    a = float(np.clip(-(w_base @ s_w) / ss, 0.0, 1.0 / PROBE_FRACTION))
+    reduction = float(w_base @ w_base - np.sum((w_base + a * s_w) ** 2))
+    return a, reduction
+
+
+def fd_points(u: np.ndarray) -> list[np.ndarray]:
+    """Forward-difference neighbours, stepping inward at the upper bound."""
+    out = []
+    for i in range(u.size):
+        v = u.copy()
+        v[i] = u[i] + FD_STEP if u[i] + FD_STEP <= 1.0 else u[i] - FD_STEP
+        out.append(v)
+    return out
+
+
+def jacobian(w0: np.ndarray, u0: np.ndarray, neighbours: list[tuple[np.ndarray, np.ndarray]]):
+    cols = [(w - w0) / (v - u0)[i] for i, (v, w) in enumerate(neighbours)]
+    return np.column_stack(cols) if cols else np.zeros((w0.size, 0))
+
+
+def linearised_step(w: np.ndarray, jac: np.ndarray, u_c: np.ndarray, radius: float) -> np.ndarray:
+    """Minimise |w + J (u - u_c)| over [0, 1] and the trust box (scipy least_squares)."""
+    lo = np.maximum(0.0, u_c - radius)
+    hi = np.minimum(1.0, u_c + radius)
+    hi = np.maximum(hi, lo + 1e-12)
+    sol = least_squares(
+        lambda u: w + jac @ (u - u_c),
+        np.clip(u_c, lo, hi),
+        jac=lambda u: jac,
+        bounds=(lo, hi),
+        method="trf",
+        x_scale=1.0,
+    )
+    return np.asarray(sol.x)
+
+
+def update_radius(radius: float, step: float, actual: float, predicted: float) -> float:
+    """Trust-region radius after a step (module docstring)."""
+    rho = actual / predicted if predicted > 0 else (1.0 if actual > 0 else 0.0)
+    if rho < 0.25:
+        return 0.25 * step
+    if rho > 0.75 and step >= 0.99 * radius:
+        return 2.0 * radius
+    return radius
+
+
+@dataclass
+class FitState:
+    """A physical candidate's fit between rounds (all arrays in normalised parameters)."""
+
+    name: str
+    center: np.ndarray | None = None
+    center_key: str | None = None
+    chi2: float = float("inf")
+    jac: np.ndarray | None = None
+    w: np.ndarray | None = None
+    trial: np.ndarray | None = None
+    predicted: float = 0.0  # chi2 the linear model predicts at the trial
+    radius: float = START_RADIUS
+    rounds: int = 0
+    done: bool = False
+    solves: int = 0
+    history: list[dict[str, Any]] = field(default_factory=list)
+
+
+def uncertainty(
+    effect, u: np.ndarray, jac: np.ndarray, chi2: float, n: int, w_mesh: np.ndarray | None = None
+) -> dict[str, Any]:
+    """Parameter intervals (95 %) and identifiability from the whitened Jacobian.
+
+    ``w_mesh``: the whitened mesh error (``MESH_INFLATION`` x the mesh difference); the
+    parameter shift it would cause, ``du = -J^+ w_mesh``, is added to the statistical half-width
+    as a systematic bound [A]: a model fitted on one mesh to data from the converged answer is
+    biased by that much.
+    """
+    lo, hi = _span(effect)
+    k = u.size
+    names = [p.name for p in effect.params]
+    s2 = max(1.0, chi2 / max(n - k, 1))
+    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    ratio = float(sv[-1] / sv[0]) if sv.size and sv[0] > 0 else 0.0
+    inv = np.where(sv > 1e-12 * max(sv[0], 1e-300), 1.0 / np.maximum(sv, 1e-300) ** 2, np.inf)
+    var_u = np.array([np.sum(vt[:, i] ** 2 * inv) for i in range(k)]) * s2
+    half = Z95 * np.sqrt(var_u)
+    shift = np.zeros(k)
+    if w_mesh is not None and k:
+        shift = np.abs(np.linalg.lstsq(jac, -w_mesh, rcond=1e-10)[0])
+        half = half + shift
+    intervals = {}
+    for i, name in enumerate(names):
+        a = lo[i] + max(0.0, u[i] - half[i]) * (hi[i] - lo[i])
+        b = lo[i] + min(1.0, u[i] + half[i]) * (hi[i] - lo[i])
+        intervals[name] = [float(a), float(b)]
+    ident: dict[str, Any] = {"separately": bool(k <= 1 or ratio >= IDENTIFIABLE_RATIO)}
+    ident["singular_value_ratio"] = ratio
+    if k > 1 and ratio < IDENTIFIABLE_RATIO:
+        v = vt[0] * np.sign(vt[0][np.argmax(np.abs(vt[0]))])
+        value = float(v @ u)
+        half_c = Z95 * np.sqrt(s2) / sv[0]
+        ident["combination"] = {n_: float(c) for n_, c in zip(names, v, strict=True)}
+        ident["combination_of"] = "normalised parameters (theta - min)/(max - min)"
+        ident["value"] = value
+        ident["interval"] = [value - half_c, value + half_c]
+        ident["note"] = (
+            "the data fix only this combination of "
+            + ", ".join(names)
+            + "; the separate intervals are those the data leave open along the others"
+        )
+    return {"intervals": intervals, "identifiable": ident, "s2": s2, "mesh_shift_u": shift}

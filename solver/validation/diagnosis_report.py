@@ -1,0 +1,363 @@
+"""The diagnosis report (API.md ``diagnosis``): ranking, evidence, tie, unexplained residual.
+
+- ``delta_bic`` = BIC(model + effect, fitted) - BIC(model), on whitened residuals
+  (``diagnosis_likelihood``); negative is better. ``significant``: the best is below
+  ``-BIC_SIGNIFICANT``. A ``tie``: every significant candidate within ``BIC_TIE`` of the best.
+- ``error_reduction_pct[channel]`` = 100 (1 - NRMSE_after / NRMSE_before) on the comparison
+  grid (NRMSE as ``compare``: range of the test curve); ``windows``: the stage windows where
+  a channel's NRMSE falls by at least a quarter and by more than the window's noise floor.
+- ``plausible``: the fit improves (delta_bic < 0) and no separately identifiable parameter is
+  pinned within 1 % of a bound of its range (a fit at a bound asks for more than the range).
+- ``separate_with``: the model channel, not measured, on which the tied effects' fitted runs
+  differ most (RMS difference over the baseline's range there).
+- ``unexplained`` [A]: the channels whose whitened residual after the recommended model (the
+  best effect when significant, else the model as given) still has ``chi2/n`` above
+  ``UNEXPLAINED_CHI2``; its signature per channel: that ratio, residual RMS and mean, the
+  residual's dominant frequency and the share of its energy there, and the failing windows
+  of ``localize`` (against noise and mesh error together).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..effects import catalog
+from ..result import Histories
+from .compare import STAGE_WINDOWS_US, json_safe, prepare_channel
+from .diagnosis_fit import FitState, off_u, to_params, to_u, uncertainty
+from .diagnosis_likelihood import BIC_SIGNIFICANT, BIC_TIE
+from .localize import localize
+from .metrics import nrmse_pct
+
+UNEXPLAINED_CHI2 = 2.0
+PIN_FRACTION = 0.01
+
+
+def fit_measurement_effect(state, effect, measurement) -> dict[str, Any]:
+    """Bounded least squares of a measurement-chain effect on the baseline's channels."""
+    from .diagnose import measurement_curves, whitened_of
+
+    def fun(u):
+        curves, _ = measurement_curves(state, effect, to_params(effect, u), measurement)
+        return whitened_of(state, curves)
+
+    u0 = np.clip(to_u(effect, state.screen[effect.name]["start"]), 0.0, 1.0)
+    sol = least_squares(fun, u0, bounds=(0.0, 1.0), method="trf", diff_step=1e-3, max_nfev=60)
+    params = to_params(effect, sol.x)
+    curves, hist = measurement_curves(state, effect, params, measurement)
+    return {
+        "params": params,
+        "u": np.asarray(sol.x),
+        "jac": np.asarray(sol.jac),
+        "chi2": float(2.0 * sol.cost),
+        "curves": curves,
+        "hist": hist,
+    }
+
+
+def _windows(state, curves_before, curves_after, t_us) -> list[dict[str, Any]]:
+    out = []
+    test = state._test
+    for c in state.channels:
+        for key, (a, b) in STAGE_WINDOWS_US.items():
+            m = t_us[c] >= a - 1e-9
+            if b is not None:
+                m &= t_us[c] < b - 1e-9
+            if m.sum() < 3:
+                continue
+            y = test[c][m]
+            span = float(np.ptp(y))
+            if span <= 0:
+                continue
+            before = nrmse_pct(curves_before[c][m], y)
+            after = nrmse_pct(curves_after[c][m], y)
+            floor = 100.0 * state._errors[c].sigma / span
+            if after <= 0.75 * before and before - after > floor:
+                out.append(
+                    {
+                        "channel": c,
+                        "window": key,
+                        "t_start_us": a,
+                        "t_end_us": b if b is not None else float(t_us[c][-1]),
+                        "nrmse_before_pct": before,
+                        "nrmse_after_pct": after,
+                    }
+                )
+    return out
+
+
+def _pinned(effect, u: np.ndarray, ident: dict[str, Any]) -> bool:
+    if not ident.get("separately", True):
+        return False
+    u_off = off_u(effect)
+    for i in range(u.size):
+        at_far_bound = (u[i] <= PIN_FRACTION and u_off[i] > PIN_FRACTION) or (
+            u[i] >= 1.0 - PIN_FRACTION and u_off[i] < 1.0 - PIN_FRACTION
+        )
+        if at_far_bound:
+            return True
+    return False
+
+
+def _entry(state, name, params, curves, hist, u, jac, chi2, fitted, t_us, n_total, chi2_base):
+    effect = catalog()[name]
+    k = len(effect.params)
+    base = state.curves["baseline"]
+    test = state._test
+    nrmse = {
+        c: {"before": nrmse_pct(base[c], test[c]), "after": nrmse_pct(curves[c], test[c])}
+        for c in state.channels
+    }
+    delta_bic = float(chi2 - chi2_base + k * np.log(n_total))
+    item: dict[str, Any] = {
+        "effect": name,
+        "kind": effect.kind,
+        "params": params,
+        "param_intervals": None,
+        "identifiable": None,
+        "plausible": False,
+        "error_reduction_pct": {
+            c: 100.0 * (1.0 - v["after"] / v["before"]) if v["before"] > 0 else 0.0
+            for c, v in nrmse.items()
+        },
+        "nrmse_pct": nrmse,
+        "delta_bic": delta_bic,
+        "windows": _windows(state, base, curves, t_us),
+        "fitted": fitted,
+        "version": effect.version,
+    }
+    if fitted and jac is not None:
+        w_mesh, mesh_source = _whitened_mesh(state, name)
+        unc = uncertainty(effect, u, jac, chi2, n_total, w_mesh)
+        item["interval_includes"] = (
+            "95 % statistical half-width plus the parameter shift of 2x " + mesh_source
+            if w_mesh is not None
+            else "95 % statistical half-width"
+        )
+        item["param_intervals"] = unc["intervals"]
+        item["identifiable"] = unc["identifiable"]
+        item["plausible"] = bool(delta_bic < 0 and not _pinned(effect, u, unc["identifiable"]))
+    elif fitted:
+        item["note"] = "the fit found no point better than the effect off"
+    return item, hist
+
+
+def own_mesh_delta(state, name: str) -> dict[str, np.ndarray] | None:
+    """The candidate's own mesh difference at its fitted point, when it was solved.
+
+    A physical leader had one solve at half the element size there; a measurement-chain
+    effect's is its transform of the baseline's mesh pair (no solve).
+    """
+    from .diagnose import BASELINE_FINE, fine_key
+
+    if name in state.fits:
+        key = state.fits[name].center_key
+        if fine_key(key) in state.curves:
+            return {c: state.curves[fine_key(key)][c] - state.curves[key][c] for c in state.channels}
+        return None
+    if name in state.measurement_fits and BASELINE_FINE in state.full:
+        m = state.measurement_fits[name]
+        fine = state.full[BASELINE_FINE]
+        hist = Histories(fine.t0_s, fine.dt_s, {k: v.copy() for k, v in fine.channels.items()})
+        catalog()[name].transform(hist, m["params"])
+        curves = {c: prepare_channel(hist, state._measurement[c]).model for c in state.channels}
+        return {c: curves[c] - m["curves"][c] for c in state.channels}
+    return None
+
+
+def _whitened_mesh(state, name: str) -> tuple[np.ndarray | None, str]:
+    from .diagnosis_likelihood import MESH_INFLATION
+
+    own = own_mesh_delta(state, name)
+    if own is not None:
+        deltas, source = own, "the effect's own mesh difference at its fitted point"
+    elif all(state._errors[c].delta is not None for c in state.channels):
+        deltas = {c: state._errors[c].delta for c in state.channels}
+        source = "the baseline's mesh difference"
+    else:
+        return None, "none (no mesh check)"
+    w = np.concatenate(
+        [MESH_INFLATION * state._errors[c].whiten(deltas[c]) for c in state.channels]
+    )
+    return w, source
+
+
+def _signature(state, measurement, curves, deltas=None) -> dict[str, Any]:
+    """Residual signature of the channels still beyond noise and mesh error (module doc).
+
+    ``deltas``: the chosen effect's own mesh difference, which then replaces the baseline's in
+    the error model of this check.
+    """
+    from .diagnosis_likelihood import channel_error_model
+
+    out = {}
+    for c in state.channels:
+        p = prepare_channel(state.full["baseline"], measurement[c])
+        em = state._errors[c]
+        if deltas is not None:
+            em = channel_error_model(c, p.grid.n, p.grid.dt_s, p.sigma, p.cfc, deltas[c])
+        w = em.whiten(curves[c] - state._test[c])
+        ratio = float(np.sum(w**2) / em.n)
+        if ratio <= UNEXPLAINED_CHI2:
+            continue
+        r = curves[c] - state._test[c]
+        spec = np.abs(np.fft.rfft(r - r.mean())) ** 2
+        freq = np.fft.rfftfreq(r.size, p.grid.dt_s)
+        i = int(np.argmax(spec[1:]) + 1) if spec.size > 1 else 0
+        band = (freq > 0.8 * freq[i]) & (freq < 1.2 * freq[i])
+        sigma_total = float(np.hypot(em.sigma, em.mesh_rms))
+        out[c] = {
+            "chi2_per_sample": ratio,
+            "residual_rms": float(np.sqrt(np.mean(r**2))),
+            "residual_mean": float(np.mean(r)),
+            "dominant_frequency_khz": float(freq[i] * 1e-3),
+            "energy_fraction_near_dominant": float(spec[band].sum() / max(spec[1:].sum(), 1e-300)),
+            "windows": localize(c, p.grid.t_s, curves[c], state._test[c], sigma_total),
+        }
+    return out
+
+
+def _separate_with(state, tied: list[str], hists: dict[str, Histories]) -> str | None:
+    base = state.full["baseline"]
+    best_c, best_v = None, 0.0
+    for c in base.channels:
+        if c in state.channels or any(c not in hists[n].channels for n in tied):
+            continue
+        span = float(np.ptp(base.channels[c]))
+        if span <= 0:
+            continue
+        for i, a in enumerate(tied):
+            for b in tied[i + 1 :]:
+                d = hists[a].channels[c] - hists[b].channels[c]
+                v = float(np.sqrt(np.mean(d**2)) / span)
+                if v > best_v:
+                    best_c, best_v = c, v
+    if best_c is None or best_v < 0.01:
+        return (
+            "no model channel separates them; an independent check of the sensors "
+            "(calibration) or a different set-up would"
+        )
+    return (
+        f"record {best_c}: the tied effects' fitted runs differ there by "
+        f"{100 * best_v:.1f} % of its range"
+    )
+
+
+def build_report(state, measurement) -> dict[str, Any]:
+    known = catalog()
+    state._measurement = measurement
+    test = state._test
+    t_us = {c: prepare_channel(state.full["baseline"], measurement[c]).grid.t_s * 1e6
+            for c in state.channels}  # fmt: skip
+    n_total = int(sum(state._errors[c].n for c in state.channels))
+    from .diagnose import whitened_of
+
+    w_base = whitened_of(state, state.curves["baseline"])
+    chi2_base = float(w_base @ w_base)
+    ranking, hists = [], {}
+    for name in state.candidates:
+        scr = state.screen.get(name, {})
+        if name in state.fits:
+            f: FitState = state.fits[name]
+            key = f.center_key
+            item, h = _entry(state, name, to_params(known[name], f.center), state.curves[key],
+                             state.full[key], f.center, f.jac, f.chi2, True, t_us, n_total,
+                             chi2_base)  # fmt: skip
+            item["solves"] = f.solves
+        elif name in state.measurement_fits:
+            m = state.measurement_fits[name]
+            item, h = _entry(state, name, m["params"], m["curves"], m["hist"], m["u"], m["jac"],
+                             m["chi2"], True, t_us, n_total, chi2_base)  # fmt: skip
+            item["solves"] = 0
+        elif scr.get("no_signal"):
+            ranking.append({"effect": name, "kind": known[name].kind, "params": None,
+                            "param_intervals": None, "plausible": False,
+                            "error_reduction_pct": {}, "delta_bic": None, "windows": [],
+                            "fitted": False, "note": "no signal in this set-up (its probe "
+                            "changes nothing; e.g. compaction needs earlier hits)"})  # fmt: skip
+            continue
+        else:
+            k = len(known[name].params)
+            red = scr.get("reduction", 0.0)
+            ranking.append({"effect": name, "kind": known[name].kind,
+                            "params": scr.get("start"), "param_intervals": None,
+                            "plausible": False, "error_reduction_pct": {},
+                            "delta_bic": float(-red + k * np.log(n_total)), "windows": [],
+                            "fitted": False, "note": "screened only: linear estimate from the "
+                            "probe signature, not fitted"})  # fmt: skip
+            continue
+        hists[name] = h
+        ranking.append(item)
+    ranking.sort(key=lambda e: (not e["fitted"], np.inf if e["delta_bic"] is None
+                                else e["delta_bic"]))  # fmt: skip
+    fitted = [e for e in ranking if e["fitted"]]
+    best = fitted[0] if fitted else None
+    significant = bool(best is not None and best["delta_bic"] < -BIC_SIGNIFICANT)
+    tie = None
+    separate = None
+    if significant:
+        close = [e["effect"] for e in fitted
+                 if e["delta_bic"] < -BIC_SIGNIFICANT
+                 and e["delta_bic"] - best["delta_bic"] < BIC_TIE]  # fmt: skip
+        if len(close) > 1:
+            tie = close
+            separate = _separate_with(state, close, hists)
+    if significant:
+        chosen = (state.curves[state.fits[best["effect"]].center_key]
+                  if best["effect"] in state.fits
+                  else state.measurement_fits[best["effect"]]["curves"])  # fmt: skip
+    else:
+        chosen = state.curves["baseline"]
+    own = own_mesh_delta(state, best["effect"]) if significant else None
+    signature = _signature(state, measurement, chosen, own)
+    unexplained = {"channels": sorted(signature), "signature": signature} if signature else None
+    verdict = _verdict(significant, best, tie, unexplained)
+    baseline = {
+        "chi2_per_sample": {c: float(np.sum(state._errors[c].whiten(
+            state.curves["baseline"][c] - test[c]) ** 2) / state._errors[c].n)
+            for c in state.channels},  # fmt: skip
+        "nrmse_pct": {c: nrmse_pct(state.curves["baseline"][c], test[c]) for c in state.channels},
+        "noise_floor_nrmse_pct": {
+            c: 100.0 * state._errors[c].sigma / float(np.ptp(test[c])) for c in state.channels
+        },
+        "mesh_error_rms": {c: state._errors[c].mesh_rms for c in state.channels},
+    }
+    return json_safe({
+        "significant": significant,
+        "verdict": verdict,
+        "ranking": ranking,
+        "tie": tie,
+        "separate_with": separate,
+        "unexplained": unexplained,
+        "baseline": baseline,
+        "n_samples": n_total,
+        "solves": state.solves,
+        "rounds": state.rounds,
+        "criterion": "BIC = chi2 + k ln N on residuals whitened by noise (with the file's CFC) "
+        "and the baseline's mesh error (one solve at half the element size); significant "
+        f"below -{BIC_SIGNIFICANT:g}, tie within {BIC_TIE:g}",
+    })  # fmt: skip
+
+
+def _verdict(significant, best, tie, unexplained) -> str:
+    if not significant:
+        text = "no candidate effect improves the fit beyond noise and the model's own mesh error"
+        if unexplained:
+            text += (
+                "; the residual on " + ", ".join(unexplained["channels"]) + " is beyond noise "
+                "and is not explained by any effect in the catalog"
+            )
+        return text
+    params = ", ".join(f"{k} = {v:.4g}" for k, v in best["params"].items())
+    if tie:
+        text = f"tie between {', '.join(tie)}: they explain the data equally well"
+    else:
+        text = f"add {best['effect']} ({params}): delta BIC {best['delta_bic']:.1f}"
+    if not best["plausible"]:
+        text += "; its fitted parameters are pinned at a bound of their range (implausible)"
+    if unexplained:
+        text += "; a residual remains unexplained on " + ", ".join(unexplained["channels"])
+    return text

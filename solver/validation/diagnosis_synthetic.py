@@ -1,0 +1,73 @@
+"""Synthetic measurements for the hidden-effect protocol (VALIDATION.md 6) and benchmarks.
+
+A "test" channel is a model run's channel as a real test would record it [A]: white sensor
+noise added to the true signal, then the channel's CFC filter (SAE J211, the data carry it),
+with the file's ``sigma`` the standard deviation of that filtered noise and ``cfc`` declared so
+that ``compare`` filters the model the same way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..result import Histories
+from .channelset import ChannelSet, make_channel
+from .filters import cfc_filter
+
+DIAGNOSTIC_CHANNELS = ("bfd", "right_lung.pressure", "heart.pressure", "sternum.accel")
+# sensor bandwidth of each channel [A]: DIC frame rate for BFD; PVDF gauges; a 15 kHz
+# accelerometer (VALIDATION.md 2's example of CFC 10000)
+SENSOR_CFC = {
+    "bfd": 1000.0,
+    "right_lung.pressure": 3000.0,
+    "heart.pressure": 3000.0,
+    "sternum.accel": 10000.0,
+}
+# noise standard deviation after the filter, as a fraction of the channel's range [A]
+NOISE_FRACTION = {
+    "bfd": 0.01,
+    "right_lung.pressure": 0.03,
+    "heart.pressure": 0.03,
+    "sternum.accel": 0.05,
+}
+
+
+def filtered_noise_sigma(n: int, dt_s: float, cfc: float | None) -> float:
+    """Standard deviation of unit white noise after the CFC filter (by a long realisation)."""
+    if cfc is None:
+        return 1.0
+    rng = np.random.default_rng(12345)
+    x = rng.standard_normal(max(20 * n, 50_000))
+    return float(np.std(cfc_filter(x, dt_s, cfc)))
+
+
+def synthetic_measurement(
+    hist: Histories,
+    *,
+    channels: tuple[str, ...] = DIAGNOSTIC_CHANNELS,
+    cfc: dict[str, float] | None = None,
+    noise_fraction: dict[str, float] | None = None,
+    seed: int = 0,
+    distortion: dict[str, np.ndarray] | None = None,
+) -> ChannelSet:
+    """The channels of ``hist`` (plus an optional additive ``distortion`` per channel) with
+    noise and sensor bandwidth (module docstring); noise fractions are of each channel's range.
+    """
+    cfc = SENSOR_CFC if cfc is None else cfc
+    noise_fraction = NOISE_FRACTION if noise_fraction is None else noise_fraction
+    rng = np.random.default_rng(seed)
+    out = ChannelSet(source="synthetic", format="synthetic")
+    t = hist.t_s
+    for name in channels:
+        truth = np.asarray(hist.channels[name], dtype=float)
+        if distortion and name in distortion:
+            truth = truth + distortion[name]
+        c = cfc.get(name)
+        sigma = noise_fraction.get(name, 0.0) * float(np.ptp(truth))
+        unit = sigma / filtered_noise_sigma(truth.size, hist.dt_s, c) if sigma > 0 else 0.0
+        raw = truth + unit * rng.standard_normal(truth.size)
+        values = cfc_filter(raw, hist.dt_s, c) if c is not None else raw
+        out.channels[name] = make_channel(
+            name, hist.units.get(name, ""), t, [values], cfc=c, sigma=sigma if sigma > 0 else None
+        )
+    return out

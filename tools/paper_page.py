@@ -1,0 +1,171 @@
+"""Write docs/PAPER.md and its plots: the model against the paper for its three set-ups.
+
+Rerun from the repository root after a recalibration: ``.venv/bin/python tools/paper_page.py``.
+Runs the three shipped specs (``solver/data/paper_specs``), compares them with
+``solver/data/paper_targets.json`` (``compare_with_paper``: the table of ``babt paper``) and
+draws, with matplotlib, the BFD histories of the three set-ups, the right-lung pressure on the
+thorax (with the paper's bulk-viscosity variant, Model 2: Q1 0.1, Q2 0) and the sternal
+acceleration. Paper times on its FE clock are shown on ours (contact at t = 0: FE time - 8 us).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from importlib import resources
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from solver import parse_spec, simulate  # noqa: E402
+from solver.outputs.paper_compare import compare_with_paper, load_paper_targets  # noqa: E402
+from solver.paper import SETUPS, _fmt  # noqa: E402
+
+DOCS = ROOT / "docs"
+IMG = DOCS / "img"
+
+NOTES = """\
+## Reading the table
+
+- Calibration: `tools/calibrate.py all --write` (scipy differential evolution and bounded Brent,
+  seed 1, every value inside its preset range); each calibrated value carries a `calibrated`
+  record in its preset file (target, range, value, result, method, date). One parameter set
+  serves all three set-ups.
+- BFD reading: the paper does not state the BFD peak. Its RMSE 0.427 mm and NRMSE 1.15 % give a
+  normalising value of 37.1 mm, the peak if NRMSE was range-normalised (a curve that starts at
+  zero); a mean-normalised NRMSE would put the peak at about 45-55 mm. We calibrate to the
+  range-normalised reading (it needs no assumption on the curve's shape), aimed at 38 mm, just
+  inside the 37-60 mm band.
+- Set-ups: the BFD curves are read as the insert alone in a frame (3D-DIC needs a view of the
+  back face), the indentation as the insert on a block of filling, the organ responses as the
+  insert on the thorax (`solver/data/paper_targets.json`, `configurations`).
+- Bands that the model does not meet inside the parameter ranges are listed in the calibration
+  report (`tools/calibrate.py` docstring and the preset `calibrated` records); the regression
+  test `tests/solver/test_paper_bands.py` holds those rows at their stored best-fit numbers.
+"""
+
+
+def _run(file: str, **changes):
+    folder = resources.files("solver").joinpath("data", "paper_specs")
+    spec = json.loads(folder.joinpath(file).read_text())
+    for section, vals in changes.items():
+        spec[section] = {**spec.get(section, {}), **vals}
+    return simulate(parse_spec(spec))
+
+
+def _t_us(hist) -> np.ndarray:
+    return 1e6 * (hist.t0_s + hist.dt_s * np.arange(hist.n))
+
+
+def markdown_table(rows: list[dict]) -> str:
+    head = "| quantity | set-up | model | paper | error | band | pass |\n|---|---|---|---|---|---|---|"
+    body = [
+        "| "
+        + " | ".join(
+            _fmt(r.get(k)) if k != "quantity" else f"`{r[k]}`"
+            for k in ("quantity", "setup", "value", "paper_value", "error", "band", "pass")
+        )
+        + " |"
+        for r in rows
+    ]
+    passed = sum(1 for r in rows if r.get("pass"))
+    return "\n".join([head, *body, "", f"{passed} of {len(rows)} rows inside their bands."])
+
+
+def plot_bfd(results: dict, tg: dict) -> None:
+    fig, ax = plt.subplots(figsize=(7, 4))
+    labels = {"free_standing": "insert alone (frame)", "filling_block": "on filling block",
+              "thorax": "on thorax"}  # fmt: skip
+    for name, res in results.items():
+        h = res.histories[0]
+        ax.plot(_t_us(h), 1e3 * h.channels["bfd"], label=f"BFD, {labels[name]}")
+    fb = results["filling_block"].histories[0]
+    ax.plot(_t_us(fb), 1e3 * fb.channels["filling.surface.disp"], "--",
+            label="filling surface (indentation)")  # fmt: skip
+    lo, hi = tg["bfd"]["peak_band_mm"]
+    ax.axhspan(lo, hi, color="0.9", zorder=0, label="free-standing peak band 37-60 mm")
+    ax.axvline(tg["bfd"]["time_to_peak_us_test"], color="k", ls=":", lw=1,
+               label="paper test time to peak 1100 us")  # fmt: skip
+    ax.set(xlabel="time from contact (us)", ylabel="displacement into the body (mm)",
+           title="Back-face deformation, the paper's three set-ups")  # fmt: skip
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(IMG / "paper_bfd.png", dpi=110)
+    plt.close(fig)
+
+
+def plot_lung(base, low_q, tg: dict) -> None:
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for res, lab in ((base, "Q1 1.5, Q2 0.06 (Model 1)"), (low_q, "Q1 0.1, Q2 0 (Model 2)")):
+        h = res.histories[0]
+        ax.plot(_t_us(h), 1e-6 * h.channels["right_lung.pressure"], label=lab)
+    t_rise = tg["stage_III_events_us"]["right_lung_pressure_rise"] - tg["clock"]["t_contact_fe_us"]
+    ax.axvline(t_rise, color="k", ls=":", lw=1, label=f"paper lung pressure rise ({t_rise:g} us)")
+    ax.set(xlabel="time from contact (us)", ylabel="pressure (MPa, + compression)",
+           title="Right-lung pressure on the thorax (paper's absolute values are not a target)")  # fmt: skip
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(IMG / "paper_right_lung_pressure.png", dpi=110)
+    plt.close(fig)
+
+
+def plot_sternum(base, tg: dict) -> None:
+    fig, ax = plt.subplots(figsize=(7, 4))
+    h = base.histories[0]
+    ax.plot(_t_us(h), h.channels["sternum.accel"], label="model, sternum (+ into the body)")
+    ff = tg["filled_vs_unfilled_thorax"]
+    peak = abs(ff["filled_sternal_accel_peak_m_s2"])
+    ax.plot([ff["filled_sternal_accel_peak_time_us"]] * 2, [-peak, peak], "ko", ms=4,
+            label=f"paper peak magnitude {peak:.3g} m/s2 at {ff['filled_sternal_accel_peak_time_us']} us")  # fmt: skip
+    ax.set(xlabel="time from contact (us)", ylabel="acceleration (m/s2)",
+           title="Sternal acceleration (compare magnitudes: the paper's axis differs)")  # fmt: skip
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(IMG / "paper_sternal_accel.png", dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    IMG.mkdir(parents=True, exist_ok=True)
+    tg = load_paper_targets()
+    results = {name: _run(file) for name, file in SETUPS.items()}
+    low_q = _run(SETUPS["thorax"], solver={"q1": 0.1, "q2": 0.0})
+    rows = compare_with_paper(**{k: v.summary for k, v in results.items()})
+    plot_bfd(results, tg)
+    plot_lung(results["thorax"], low_q, tg)
+    plot_sternum(results["thorax"], tg)
+    text = "\n".join(
+        [
+            "# The model against the paper",
+            "",
+            "Gui, Zhu et al., CMES 148(1) 2026, doi:10.32604/cmes.2026.084643. Generated by "
+            "`tools/paper_page.py` from the shipped specs (`solver/data/paper_specs`) and targets "
+            "(`solver/data/paper_targets.json`); `babt paper` and `benchmarks/paper_table.py` "
+            "print the same table. Times are from first contact (paper FE times less 8 us).",
+            "",
+            markdown_table(rows),
+            "",
+            NOTES,
+            "## Curves",
+            "",
+            "![BFD](img/paper_bfd.png)",
+            "",
+            "![Right-lung pressure](img/paper_right_lung_pressure.png)",
+            "",
+            "![Sternal acceleration](img/paper_sternal_accel.png)",
+            "",
+        ]
+    )
+    (DOCS / "PAPER.md").write_text(text)
+    print(f"wrote {DOCS / 'PAPER.md'} and 3 plots under {IMG}")
+
+
+if __name__ == "__main__":
+    main()
