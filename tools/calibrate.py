@@ -77,6 +77,7 @@ INDENT_TARGET_MM = 0.5 * (
 MEMBRANE_MODULUS_RANGE = (0.5e9, 5.0e9)  # PHYSICS.md 6, derived from E1 and G12
 FILLING_G_SEARCH = (1.0e4, 1.78e5)  # the smooth branch of indentation(G), inside 10 kPa-10 MPa
 THICK_BACKING_MM = 16.0
+TRIES = 4  # tissue candidates tried against the trends, best misfit first
 
 # (preset kind, preset name, path to the entry, log-scale search); ties copy the value
 ARMOUR = {
@@ -258,7 +259,8 @@ def thorax_misfit(s: dict) -> float:
     return total
 
 
-def calibrate_tissue(base: dict[str, float], maxiter: int) -> dict[str, float]:
+def calibrate_tissue(base: dict[str, float], maxiter: int) -> list[dict[str, float]]:
+    """Candidates of the final population, best misfit first."""
     names = list(TISSUE)
 
     def objective(z) -> float:
@@ -287,12 +289,18 @@ def trend_checks(values: dict[str, float]) -> dict[str, bool]:
         c = run("thorax", values, **changes).histories[0].channels
         return c["bfd"].max(), c["vc_local"].max(), c["right_lung.pressure"]
 
-    b0, vc0, p0 = peaks()
-    bf, vcf, _ = peaks(projectile={"velocity_m_s": 950.0})
-    bt, _, _ = peaks(armor=thick)
-    _, _, pq = peaks(solver={"q1": 0.1, "q2": 0.0})
-    _, _, pr = peaks(impact_site={"materials": {"rib_cage": "muscle"}})
-    return {
+    try:
+        b0, vc0, p0 = peaks()
+    except Exception as exc:  # a blown-up variant fails the trends, it does not crash the run
+        return {"ok": False, "error": str(exc)}
+    try:
+        bf, vcf, _ = peaks(projectile={"velocity_m_s": 950.0})
+        bt, _, _ = peaks(armor=thick)
+        _, _, pq = peaks(solver={"q1": 0.1, "q2": 0.0})
+        _, _, pr = peaks(impact_site={"materials": {"rib_cage": "muscle"}})
+    except Exception as exc:
+        return {"ok": False, "error": str(exc)}
+    out = {
         "faster_bullet_larger_bfd_and_vc": bool(bf > b0 and vcf > vc0),
         "thicker_backing_smaller_bfd": bool(bt < b0),
         "low_q_deeper_lung_negative_peak": bool(pq.min() < p0.min()),
@@ -300,6 +308,8 @@ def trend_checks(values: dict[str, float]) -> dict[str, bool]:
         "ribs_as_muscle_positive_peak_cut_pct": float(100.0 * (1.0 - pr.max() / p0.max())),
         "thorax_bfd_mm": float(1e3 * b0),
     }
+    out["ok"] = all(v for k, v in out.items() if isinstance(v, bool))
+    return out
 
 
 def table(values: dict[str, float]) -> list[dict]:
@@ -355,6 +365,10 @@ def write(values: dict[str, float], stage_of: dict[str, str], rows: list[dict]) 
     return out
 
 
+def _log(stage: str, found: dict) -> None:
+    print(f"{stage}: {json.dumps(found, default=float)}", file=sys.stderr, flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("stage", choices=["all", "armour", "filling", "tissue", "check"])
@@ -368,14 +382,21 @@ def main() -> None:
         found = calibrate_armour(args.maxiter)
         values.update(found)
         stage_of.update(dict.fromkeys(found, "armour"))
+        _log("armour", found)
     if args.stage in ("all", "filling"):
         found = calibrate_filling(values)
         values.update(found)
         stage_of.update(dict.fromkeys(found, "filling"))
+        _log("filling", found)
     if args.stage in ("all", "tissue"):
-        found = calibrate_tissue(values, args.tissue_maxiter)
-        values.update(found)
-        stage_of.update(dict.fromkeys(found, "tissue"))
+        # the paper's trends are constraints: the best candidate that keeps all of them
+        for k, found in enumerate(calibrate_tissue(values, args.tissue_maxiter)[:TRIES]):
+            trends = trend_checks({**values, **found})
+            _log(f"tissue candidate {k}", {**found, "trends": trends})
+            if trends["ok"]:
+                values.update(found)
+                stage_of.update(dict.fromkeys(found, "tissue"))
+                break
     rows = table(values)
     print(json.dumps({"values": values, "trends": trend_checks(values)}, indent=2, default=float))
     print(format_paper_table(rows), file=sys.stderr)

@@ -316,8 +316,13 @@ def _fit_round(state: DiagnosisState) -> None:
             fit.radius = update_radius(fit.radius, step, actual, predicted)
         if chi2 < fit.chi2:
             first = fit.jac is None
-            fit.center, fit.center_key, fit.chi2, fit.w = points[0], keys[0], chi2, ws[0]
-            fit.jac = jacobian(ws[0], points[0], list(zip(points[1:], ws[1:], strict=True)))
+            jac = jacobian(ws[0], points[0], list(zip(points[1:], ws[1:], strict=True)))
+            # the forward difference is a secant: it holds at either end, so the best of the
+            # trial and its neighbours becomes the centre
+            chi2s = [float(w @ w) for w in ws]
+            b = int(np.argmin(chi2s))
+            fit.center, fit.center_key, fit.chi2, fit.w = points[b], keys[b], chi2s[b], ws[b]
+            fit.jac = jac
             converged = not first and (step < MIN_STEP or actual < 1e-3 * chi2)
         else:
             converged = fit.radius < MIN_STEP

@@ -38,7 +38,7 @@ FD_STEP = 0.05  # forward-difference step, fraction of the range
 START_RADIUS = 0.5
 MIN_STEP = 0.01
 MAX_TRIAL_ROUNDS = 5  # trial points after the first (each round: 1 + k solves)
-IDENTIFIABLE_RATIO = 0.1
+IDENTIFIABLE_RATIO = 0.2
 Z95 = 1.959964
 
 
@@ -172,8 +172,8 @@ def uncertainty(
     half = Z95 * np.sqrt(var_u)
     shift = np.zeros(k)
     if w_mesh is not None and k:
-        shift = np.abs(np.linalg.lstsq(jac, -w_mesh, rcond=1e-10)[0])
-        half = half + shift
+        shift = np.linalg.lstsq(jac, -w_mesh, rcond=1e-10)[0]
+        half = half + np.abs(shift)
     intervals = {}
     for i, name in enumerate(names):
         a = lo[i] + max(0.0, u[i] - half[i]) * (hi[i] - lo[i])
@@ -184,7 +184,7 @@ def uncertainty(
     if k > 1 and ratio < IDENTIFIABLE_RATIO:
         v = vt[0] * np.sign(vt[0][np.argmax(np.abs(vt[0]))])
         value = float(v @ u)
-        half_c = Z95 * np.sqrt(s2) / sv[0]
+        half_c = Z95 * np.sqrt(s2) / sv[0] + float(np.abs(v @ shift))
         ident["combination"] = {n_: float(c) for n_, c in zip(names, v, strict=True)}
         ident["combination_of"] = "normalised parameters (theta - min)/(max - min)"
         ident["value"] = value

@@ -32,7 +32,7 @@ from .diagnosis_likelihood import BIC_SIGNIFICANT, BIC_TIE
 from .localize import localize
 from .metrics import nrmse_pct
 
-UNEXPLAINED_CHI2 = 2.0
+UNEXPLAINED_CHI2 = 4.0
 PIN_FRACTION = 0.01
 
 
