@@ -138,11 +138,21 @@ def effects_command(argv: list[str]) -> int:
             "summary": e.summary,
             "mechanism": e.mechanism,
             "params": [
-                {"name": p.name, "unit": p.unit, "default": p.default, "min": p.min, "max": p.max}
+                {
+                    "name": p.name,
+                    "unit": p.unit,
+                    "default": p.default,
+                    "min": p.min,
+                    "max": p.max,
+                    "source": p.source,
+                }
                 for p in e.params
             ],
             "channels": list(e.channels),
             "version": e.version,
+            "kind": e.kind,
+            "equations": e.equations,
+            "source": e.source,
         }
         for e in catalog().values()
     ]
@@ -183,11 +193,15 @@ def compare_command(argv: list[str]) -> int:
         measurement = read_measurement(args.measurement, mapping=mapping)
     except (SpecError, MeasurementError, OSError, ValueError) as exc:
         return _fail("babt compare", exc, 2)
-    if args.diagnose:
-        return _fail("babt compare", NotImplementedError("--diagnose arrives with issue 6"), 2)
     try:
         result = simulate(spec)
         report = compare(result.histories[0], measurement)
+        if args.diagnose:
+            from .validation.diagnose import diagnose
+
+            report["diagnosis"] = diagnose(spec, measurement)
+        else:
+            report["diagnosis"] = None
     except SolverError as exc:
         return _fail("babt compare: solver failed", exc, 1)
     except MeasurementError as exc:

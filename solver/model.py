@@ -123,6 +123,14 @@ def build_shot(
         source=np.zeros((0, tl.N_SRC)),
         geometry=geom,
         d0_mm=expanded["impact_site"]["muscle_d0_mm"] if setup == "thorax" else None,
+        info={
+            "insert_curvature_radius_m": (
+                expanded["armor"]["curvature_radius_mm"] * 1e-3
+                if expanded["armor"]["curvature_radius_mm"] is not None
+                else None
+            ),
+            "standoff_m": standoff,
+        },
     )
 
 

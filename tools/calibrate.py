@@ -11,11 +11,13 @@ Stages (each fixes what the next one sees):
 
 1. ``armour``: projectile, strike face and laminate (Y_p, residual rod fraction, conoid angle,
    crack speed, draw-in flow stress, bending factor, G12, E1 = E2, G13, failure strain) against
-   the insert-alone BFD: peak 38 mm, time to peak 1100 us (test). BFD reading: we calibrate to the
-   range-normalised one, 0.427 mm / 1.15 % = 37.1 mm (the normaliser is the peak when NRMSE is
-   divided by the range of a curve that starts at zero; it needs no assumption on the curve's
-   shape, while the mean-normalised 45-55 mm does), aimed 0.9 mm inside the band's lower edge
-   (37 mm) so that the result does not sit on it. Constraints (penalties): the effective membrane
+   the insert-alone BFD: peak 45 mm, time to peak 1100 us (test). BFD reading: we calibrate to
+   the mean-normalised one, at its low end (45 of 45-55 mm). The range-normalised reading
+   (0.427 mm / 1.15 % = 37.1 mm) sits on the band's lower edge, and with draw-in slip (no ply
+   failure) and the timing the search reaches it only at 37.2 mm or below the band (runs of
+   2026-12-14: 37.2 mm at 1166 us; 33.6 mm at 1153 us), while 45 mm at 1058 us is reached
+   cleanly; PHYSICS.md 2.2 also notes that the filling indentation (about 60 mm) points to the
+   larger reading. Constraints (penalties): the effective membrane
    modulus stays in its 0.5-5 GPa range (PHYSICS.md 6), and the draw-in flow stress stays below
    the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from draw-in slip and not from
    broken plies (the free-standing-only finding of 2026-12-13: a failure-driven optimum gave a
@@ -67,8 +69,8 @@ SPEC_FILES = {
     "filling_block": "paper_filling_block.json",
 }
 SEED = 1
-BFD_READING_MM = float(TARGETS["bfd"]["normalising_value_mm_derived"])  # range-normalised
-BFD_TARGET_MM = 38.0  # the reading, 0.9 mm inside the band's lower edge (module docstring)
+BFD_RANGE_READING_MM = float(TARGETS["bfd"]["normalising_value_mm_derived"])
+BFD_TARGET_MM = 45.0  # the mean-normalised reading, its low end (module docstring)
 BFD_TIME_US = float(TARGETS["bfd"]["time_to_peak_us_test"])
 INDENT_TARGET_MM = 0.5 * (
     float(TARGETS["filling_indentation"]["fe_mm"])
@@ -208,7 +210,7 @@ def calibrate_armour(maxiter: int) -> dict[str, float]:
         )
 
     res = differential_evolution(
-        objective, [(0.0, 1.0)] * len(names), seed=SEED, maxiter=maxiter, popsize=10,
+        objective, [(0.0, 1.0)] * len(names), seed=SEED, maxiter=maxiter, popsize=12,
         tol=1e-6, polish=False,
     )  # fmt: skip
     return from_unit(names, res.x)
@@ -276,7 +278,8 @@ def calibrate_tissue(base: dict[str, float], maxiter: int) -> list[dict[str, flo
         objective, [(0.0, 1.0)] * len(names), seed=SEED, maxiter=maxiter, popsize=3,
         tol=1e-6, polish=False, init="sobol",
     )  # fmt: skip
-    return from_unit(names, res.x)
+    order = np.argsort(res.population_energies)
+    return [from_unit(names, res.population[i]) for i in order]
 
 
 def trend_checks(values: dict[str, float]) -> dict[str, bool]:
@@ -312,6 +315,15 @@ def trend_checks(values: dict[str, float]) -> dict[str, bool]:
     return out
 
 
+def fine_mesh_ok(values: dict[str, float]) -> bool:
+    """The paper's case still runs at mesh_scale 0.5 (tests/verification/test_convergence.py)."""
+    try:
+        run("thorax", values, solver={"mesh_scale": 0.5})
+    except Exception:
+        return False
+    return True
+
+
 def table(values: dict[str, float]) -> list[dict]:
     return compare_with_paper(**{s: run(s, values).summary for s in SPEC_FILES})
 
@@ -320,8 +332,9 @@ def write(values: dict[str, float], stage_of: dict[str, str], rows: list[dict]) 
     """Write values and ``calibrated`` records into the preset files."""
     result = {r["quantity"]: r["value"] for r in rows}
     targets = {
-        "armour": f"free-standing BFD peak {BFD_TARGET_MM} mm (range-normalised reading "
-        f"{BFD_READING_MM} mm, band 37-60 mm) at {BFD_TIME_US:g} us (band 1000-1300 us); "
+        "armour": f"free-standing BFD peak {BFD_TARGET_MM} mm (mean-normalised reading; "
+        f"range-normalised {BFD_RANGE_READING_MM} mm not used; band 37-60 mm) at "
+        f"{BFD_TIME_US:g} us (band 1000-1300 us); "
         "no tensile ply failure; E_m 0.5-5 GPa (paper_targets.json bfd)",
         "filling": f"filling-block indentation {INDENT_TARGET_MM:.2f} mm (band 52.7-66.1 mm; "
         "paper_targets.json filling_indentation)",
@@ -372,12 +385,19 @@ def _log(stage: str, found: dict) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("stage", choices=["all", "armour", "filling", "tissue", "check"])
-    ap.add_argument("--maxiter", type=int, default=40, help="armour generations")
+    ap.add_argument("--maxiter", type=int, default=60, help="armour generations")
     ap.add_argument("--tissue-maxiter", type=int, default=5, help="tissue generations")
     ap.add_argument("--write", action="store_true", help="write the values into the preset files")
+    ap.add_argument(
+        "--resume", metavar="STAGES.json", help="values of earlier stages: {stage: {name: value}}"
+    )
     args = ap.parse_args()
     values = {n: stored_value(n) for n in ALL}
     stage_of: dict[str, str] = {}
+    if args.resume:
+        for stage, found in json.loads(Path(args.resume).read_text()).items():
+            values.update(found)
+            stage_of.update(dict.fromkeys(found, stage))
     if args.stage in ("all", "armour"):
         found = calibrate_armour(args.maxiter)
         values.update(found)
@@ -392,6 +412,8 @@ def main() -> None:
         # the paper's trends are constraints: the best candidate that keeps all of them
         for k, found in enumerate(calibrate_tissue(values, args.tissue_maxiter)[:TRIES]):
             trends = trend_checks({**values, **found})
+            trends["fine_mesh_ok"] = fine_mesh_ok({**values, **found})
+            trends["ok"] = trends["ok"] and trends["fine_mesh_ok"]
             _log(f"tissue candidate {k}", {**found, "trends": trends})
             if trends["ok"]:
                 values.update(found)
@@ -401,7 +423,12 @@ def main() -> None:
     print(json.dumps({"values": values, "trends": trend_checks(values)}, indent=2, default=float))
     print(format_paper_table(rows), file=sys.stderr)
     print("membrane modulus E_m =", f"{membrane_modulus(values) / 1e9:.3g} GPa", file=sys.stderr)
-    if args.write and stage_of:
+    if args.write and stage_of and not fine_mesh_ok(values):
+        # the 2026-12-13 joint set did this: its impulse inverts the axis muscle element at
+        # mesh_scale 0.5 (tests/verification/test_convergence.py), so it is reported, not written
+        print("not written: the paper's thorax fails at mesh_scale 0.5 with these values",
+              file=sys.stderr)  # fmt: skip
+    elif args.write and stage_of:
         for f in write({n: values[n] for n in stage_of}, stage_of, rows):
             print(f"wrote {f.relative_to(ROOT)}", file=sys.stderr)
 

@@ -32,23 +32,26 @@ DOCS = ROOT / "docs"
 IMG = DOCS / "img"
 
 NOTES = """\
-## Reading the table
+## Calibration status (issue 4)
 
-- Calibration: `tools/calibrate.py all --write` (scipy differential evolution and bounded Brent,
-  seed 1, every value inside its preset range); each calibrated value carries a `calibrated`
-  record in its preset file (target, range, value, result, method, date). One parameter set
-  serves all three set-ups.
+- The presets hold their provisional values. `tools/calibrate.py` (scipy differential evolution
+  and bounded Brent, seed 1, every value inside its preset range) found one joint parameter set
+  that puts the free-standing BFD (45.1 mm at 1058 us) and the filling-block indentation
+  (59.3 mm) inside their bands, with the thorax BFD 18.6 mm, the thickness and speed trends kept
+  and the lung trends kept. It was not written into the presets: its larger impulse (rod flow
+  stress 2.43 GPa, conoid half-angle 60.4 deg) inverts the axis muscle element of the thorax at
+  mesh_scale 0.5 (tests/verification/test_convergence.py). The set and the mechanisms that keep
+  the thorax rows out of their bands are in the issue-4 calibration report.
 - BFD reading: the paper does not state the BFD peak. Its RMSE 0.427 mm and NRMSE 1.15 % give a
-  normalising value of 37.1 mm, the peak if NRMSE was range-normalised (a curve that starts at
-  zero); a mean-normalised NRMSE would put the peak at about 45-55 mm. We calibrate to the
-  range-normalised reading (it needs no assumption on the curve's shape), aimed at 38 mm, just
-  inside the 37-60 mm band.
+  normalising value of 37.1 mm, the peak if NRMSE was range-normalised; a mean-normalised NRMSE
+  puts the peak at about 45-55 mm. The calibration aims at the mean-normalised reading's low end
+  (45 mm): with draw-in slip and no ply failure the 37.1 mm reading is reached only on the band's
+  edge, and the filling indentation (about 60 mm) points to the larger reading (PHYSICS.md 2.2).
 - Set-ups: the BFD curves are read as the insert alone in a frame (3D-DIC needs a view of the
   back face), the indentation as the insert on a block of filling, the organ responses as the
   insert on the thorax (`solver/data/paper_targets.json`, `configurations`).
-- Bands that the model does not meet inside the parameter ranges are listed in the calibration
-  report (`tools/calibrate.py` docstring and the preset `calibrated` records); the regression
-  test `tests/solver/test_paper_bands.py` holds those rows at their stored best-fit numbers.
+- `tests/solver/test_paper_bands.py` keeps the rows inside their bands inside them and holds the
+  others at the numbers above.
 """
 
 
@@ -65,7 +68,7 @@ def _t_us(hist) -> np.ndarray:
 
 
 def markdown_table(rows: list[dict]) -> str:
-    head = "| quantity | set-up | model | paper | error | band | pass |\n|---|---|---|---|---|---|---|"
+    head = "| quantity | set-up | model | paper | error | band | pass |\n" + "|---" * 7 + "|"
     body = [
         "| "
         + " | ".join(
@@ -109,7 +112,7 @@ def plot_lung(base, low_q, tg: dict) -> None:
     t_rise = tg["stage_III_events_us"]["right_lung_pressure_rise"] - tg["clock"]["t_contact_fe_us"]
     ax.axvline(t_rise, color="k", ls=":", lw=1, label=f"paper lung pressure rise ({t_rise:g} us)")
     ax.set(xlabel="time from contact (us)", ylabel="pressure (MPa, + compression)",
-           title="Right-lung pressure on the thorax (paper's absolute values are not a target)")  # fmt: skip
+           title="Right-lung pressure on the thorax")  # fmt: skip
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(IMG / "paper_right_lung_pressure.png", dpi=110)
@@ -122,8 +125,9 @@ def plot_sternum(base, tg: dict) -> None:
     ax.plot(_t_us(h), h.channels["sternum.accel"], label="model, sternum (+ into the body)")
     ff = tg["filled_vs_unfilled_thorax"]
     peak = abs(ff["filled_sternal_accel_peak_m_s2"])
-    ax.plot([ff["filled_sternal_accel_peak_time_us"]] * 2, [-peak, peak], "ko", ms=4,
-            label=f"paper peak magnitude {peak:.3g} m/s2 at {ff['filled_sternal_accel_peak_time_us']} us")  # fmt: skip
+    t_pk = ff["filled_sternal_accel_peak_time_us"]
+    ax.plot([t_pk] * 2, [-peak, peak], "ko", ms=4,
+            label=f"paper peak magnitude {peak:.3g} m/s2 at {t_pk} us")  # fmt: skip
     ax.set(xlabel="time from contact (us)", ylabel="acceleration (m/s2)",
            title="Sternal acceleration (compare magnitudes: the paper's axis differs)")  # fmt: skip
     ax.legend(fontsize=7)

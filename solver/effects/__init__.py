@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
+from importlib import import_module
 from importlib.metadata import entry_points
 from typing import Any
 
@@ -56,11 +57,12 @@ class Effect:
 
 
 def _builtin() -> list[Effect]:
-    try:
-        from .catalog import BUILTIN_EFFECTS
-    except ImportError:  # the catalog module arrives with issue 6
-        return []
-    return list(BUILTIN_EFFECTS)
+    # Imported lazily (the effect modules import the solver's assembly, which imports the
+    # spec, which imports this package). Importing the submodule ``catalog`` binds its name on
+    # this package and would shadow the function, so the function is bound again afterwards.
+    module = import_module(f"{__name__}.catalog")
+    globals()["catalog"] = _catalog
+    return list(module.BUILTIN_EFFECTS)
 
 
 def _plugins() -> list[Effect]:
@@ -78,7 +80,7 @@ def _plugins() -> list[Effect]:
 
 
 @cache
-def catalog() -> dict[str, Effect]:
+def _catalog() -> dict[str, Effect]:
     """Every effect known to this installation (built-in first, then plugins), by name."""
     out: dict[str, Effect] = {}
     for effect in _builtin() + _plugins():
@@ -86,3 +88,6 @@ def catalog() -> dict[str, Effect]:
             raise ValueError(f"effect {effect.name!r} is registered twice")
         out[effect.name] = effect
     return out
+
+
+catalog = _catalog

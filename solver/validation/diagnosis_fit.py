@@ -10,6 +10,11 @@ Parameters are handled in normalised form ``u = (theta - min)/(max - min)`` in [
   whitening (``diagnosis_likelihood``); the best step along it, ``a = -<w, s_w>/|s_w|^2``
   clipped to [0, 1/PROBE_FRACTION] (from off to the far end of the range), gives the screen's
   chi2 reduction and the fit's starting point ``u0 = off + a (probe - off)``.
+- Line search: the leading candidates are solved along the probe's line at half and all of
+  their range (``LINE_FRACTIONS``); with off and the probe that is four points, and the fit
+  starts at the minimum of the parabola through the best and its neighbours (a gap or a
+  curvature makes chi2 bumpy and far from quadratic over the range, so the linear screen's
+  step alone is a poor start).
 - Fit: a bounded Gauss-Newton/trust-region iteration done in rounds, so that every round's
   solves can run in parallel (or as child jobs): a round evaluates a trial point and its
   forward-difference neighbours ``u + h e_i``; the trial is accepted when its chi2 is lower;
@@ -17,8 +22,9 @@ Parameters are handled in normalised form ``u = (theta - min)/(max - min)`` in [
   box ``[0, 1] & |u - u_c| <= radius`` with ``scipy.optimize.least_squares`` (trf); the radius
   follows the ratio rho of actual to predicted chi2 reduction (below 0.25: a quarter of the
   step; above 0.75 at the box's edge: doubled) [L: Nocedal & Wright, Numerical Optimization
-  (2006) ch. 4 and 10]. Candidates far behind the leader stop early (``PRUNE_BIC``). The Jacobian at the accepted point
-  gives the covariance ``s^2 (J^T J)^-1`` with ``s^2 = max(1, chi2/(N - k))``.
+  (2006) ch. 4 and 10]. Candidates far behind the leader stop early (``PRUNE_BIC``). The
+  Jacobian at the accepted point gives the covariance ``s^2 (J^T J)^-1`` with
+  ``s^2 = max(1, chi2/(N - k))``.
 - Identifiability: singular values of J (normalised parameters); when the smallest is below
   ``IDENTIFIABLE_RATIO`` of the largest, the parameters are not separately identifiable and the
   identifiable combination (the leading right singular vector) is reported with its interval.
@@ -33,13 +39,14 @@ import numpy as np
 from scipy.optimize import least_squares
 
 PROBE_FRACTION = 0.25
+LINE_FRACTIONS = (0.5, 1.0)  # of the range from off, along the probe's line
 PRUNE_BIC = 100.0  # a fit this far (in chi2) behind the best after a round stops [A]
 FD_STEP = 0.05  # forward-difference step, fraction of the range
 START_RADIUS = 0.5
 MIN_STEP = 0.01
 MAX_TRIAL_ROUNDS = 5  # trial points after the first (each round: 1 + k solves)
 IDENTIFIABLE_RATIO = 0.2
-Z95 = 1.959964
+Z_INTERVAL = 3.0  # +-3 standard errors (99.7 % if Gaussian) [A]
 
 
 def _span(effect) -> tuple[np.ndarray, np.ndarray]:
@@ -81,12 +88,48 @@ def probe_u(effect) -> np.ndarray:
     return u
 
 
-def screen_step(w_base: np.ndarray, s_w: np.ndarray) -> tuple[float, float]:
-    """Best step a along a whitened signature and the chi2 reduction it gives."""
+def line_point(effect, fraction: float) -> np.ndarray:
+    """The point ``fraction`` of the range from off along the probe's line."""
+    u0 = off_u(effect)
+    return np.clip(u0 + fraction / PROBE_FRACTION * (probe_u(effect) - u0), 0.0, 1.0)
+
+
+def parabola_min(fractions: list[float], chi2s: list[float]) -> float:
+    """Minimum of the parabola through the best sampled point and its two neighbours."""
+    order = np.argsort(fractions)
+    f = np.asarray(fractions, dtype=float)[order]
+    c = np.asarray(chi2s, dtype=float)[order]
+    b = int(np.argmin(c))
+    if b == 0 or b == f.size - 1:
+        return float(f[b])
+    x, y = f[b - 1 : b + 2], c[b - 1 : b + 2]
+    denom = (x[0] - x[1]) * (x[0] - x[2]) * (x[1] - x[2])
+    a2 = (x[2] * (y[1] - y[0]) + x[1] * (y[0] - y[2]) + x[0] * (y[2] - y[1])) / denom
+    a1 = (x[2] ** 2 * (y[0] - y[1]) + x[1] ** 2 * (y[2] - y[0]) + x[0] ** 2 * (y[1] - y[2])) / denom
+    if a2 <= 0:
+        return float(f[b])
+    return float(np.clip(-a1 / (2 * a2), x[0], x[2]))
+
+
+def step_bounds(effect) -> tuple[float, float]:
+    """Steps a along the probe's line ``off + a (probe - off)`` that stay inside the ranges."""
+    u0, d = off_u(effect), probe_u(effect) - off_u(effect)
+    lo, hi = -np.inf, np.inf
+    for ui, di in zip(u0, d, strict=True):
+        if di != 0.0:
+            a, b = sorted(((0.0 - ui) / di, (1.0 - ui) / di))
+            lo, hi = max(lo, a), min(hi, b)
+    return (0.0, 0.0) if lo > hi else (float(lo), float(hi))
+
+
+def screen_step(
+    w_base: np.ndarray, s_w: np.ndarray, bounds: tuple[float, float] = (0.0, 1.0 / PROBE_FRACTION)
+) -> tuple[float, float]:
+    """Best step a along a whitened signature (within ``bounds``) and the chi2 reduction."""
     ss = float(s_w @ s_w)
     if ss <= 0.0:
         return 0.0, 0.0
-    a = float(np.clip(-(w_base @ s_w) / ss, 0.0, 1.0 / PROBE_FRACTION))
+    a = float(np.clip(-(w_base @ s_w) / ss, *bounds))
     reduction = float(w_base @ w_base - np.sum((w_base + a * s_w) ** 2))
     return a, reduction
 
@@ -144,22 +187,34 @@ class FitState:
     w: np.ndarray | None = None
     trial: np.ndarray | None = None
     predicted: float = 0.0  # chi2 the linear model predicts at the trial
+    line: tuple[float, ...] = ()  # fractions solved along the probe's line
     radius: float = START_RADIUS
     rounds: int = 0
     done: bool = False
     solves: int = 0
     history: list[dict[str, Any]] = field(default_factory=list)
+    evaluated: list[tuple[list[float], float]] = field(default_factory=list)
 
 
 def uncertainty(
-    effect, u: np.ndarray, jac: np.ndarray, chi2: float, n: int, w_mesh: np.ndarray | None = None
+    effect,
+    u: np.ndarray,
+    jac: np.ndarray,
+    chi2: float,
+    n: int,
+    w_mesh: np.ndarray | None = None,
+    evaluated: list[tuple[list[float], float]] | None = None,
 ) -> dict[str, Any]:
     """Parameter intervals (95 %) and identifiability from the whitened Jacobian.
 
-    ``w_mesh``: the whitened mesh error (``MESH_INFLATION`` x the mesh difference); the
+    ``w_mesh``: the whitened mesh error (``SHIFT_INFLATION`` x the mesh difference); the
     parameter shift it would cause, ``du = -J^+ w_mesh``, is added to the statistical half-width
     as a systematic bound [A]: a model fitted on one mesh to data from the converged answer is
-    biased by that much.
+    biased by that much. ``evaluated``: every solved point of the fit ``(u, chi2)``; those
+    within ``Z_INTERVAL^2 s^2`` of the best chi2 lie inside the likelihood-ratio region, so the
+    intervals are widened to hold them (where chi2 is bumpy the local Jacobian overstates
+    what the data fix) [L: likelihood-ratio intervals, Venzon & Moolgavkar, Appl Stat 37
+    (1988) 87].
     """
     lo, hi = _span(effect)
     k = u.size
@@ -167,24 +222,33 @@ def uncertainty(
     s2 = max(1.0, chi2 / max(n - k, 1))
     _, sv, vt = np.linalg.svd(jac, full_matrices=False)
     ratio = float(sv[-1] / sv[0]) if sv.size and sv[0] > 0 else 0.0
-    inv = np.where(sv > 1e-12 * max(sv[0], 1e-300), 1.0 / np.maximum(sv, 1e-300) ** 2, np.inf)
-    var_u = np.array([np.sum(vt[:, i] ** 2 * inv) for i in range(k)]) * s2
-    half = Z95 * np.sqrt(var_u)
+    with np.errstate(divide="ignore", over="ignore"):
+        inv = np.where(sv > 1e-12 * max(sv[0], 1e-300), 1.0 / np.maximum(sv, 1e-300) ** 2, np.inf)
+    with np.errstate(invalid="ignore"):
+        var_u = np.array([np.sum(vt[:, i] ** 2 * inv) for i in range(k)]) * s2
+    var_u = np.where(np.isfinite(var_u), var_u, np.inf)
+    half = Z_INTERVAL * np.sqrt(var_u)
     shift = np.zeros(k)
     if w_mesh is not None and k:
         shift = np.linalg.lstsq(jac, -w_mesh, rcond=1e-10)[0]
         half = half + np.abs(shift)
+    lo_u = np.maximum(0.0, u - half)
+    hi_u = np.minimum(1.0, u + half)
+    for point, c2 in evaluated or []:
+        if c2 <= chi2 + Z_INTERVAL**2 * s2:
+            lo_u = np.minimum(lo_u, point)
+            hi_u = np.maximum(hi_u, point)
     intervals = {}
     for i, name in enumerate(names):
-        a = lo[i] + max(0.0, u[i] - half[i]) * (hi[i] - lo[i])
-        b = lo[i] + min(1.0, u[i] + half[i]) * (hi[i] - lo[i])
+        a = lo[i] + lo_u[i] * (hi[i] - lo[i])
+        b = lo[i] + hi_u[i] * (hi[i] - lo[i])
         intervals[name] = [float(a), float(b)]
     ident: dict[str, Any] = {"separately": bool(k <= 1 or ratio >= IDENTIFIABLE_RATIO)}
     ident["singular_value_ratio"] = ratio
     if k > 1 and ratio < IDENTIFIABLE_RATIO:
         v = vt[0] * np.sign(vt[0][np.argmax(np.abs(vt[0]))])
         value = float(v @ u)
-        half_c = Z95 * np.sqrt(s2) / sv[0] + float(np.abs(v @ shift))
+        half_c = Z_INTERVAL * np.sqrt(s2) / max(float(sv[0]), 1e-300) + float(np.abs(v @ shift))
         ident["combination"] = {n_: float(c) for n_, c in zip(names, v, strict=True)}
         ident["combination_of"] = "normalised parameters (theta - min)/(max - min)"
         ident["value"] = value

@@ -18,7 +18,8 @@ is modelled as Gaussian with covariance [A, stated here]
   (1991) 7.2]), so ``C_mesh = MESH_INFLATION^2 diag(a) T(c_z) diag(a)`` is positive
   semi-definite and keeps the error where the mesh difference is (early ringing, late drift)
   [L: Priestley, J R Stat Soc B 27 (1965) 204, oscillatory (modulated) processes]. The
-  inflation reads the difference to half the element size as the error to the converged
+  likelihood takes the difference itself as the error (``MESH_INFLATION`` 1); the parameter
+  intervals bound the bias by ``SHIFT_INFLATION`` = 2 times it, the error to the converged
   answer of a first-order method (Richardson: ``e_h = 2 (y_{h/2} - y_h)``) [A];
 - ``floor = FLOOR_FRACTION sigma^2`` keeps Sigma well conditioned where the CFC filter leaves
   almost no noise.
@@ -49,11 +50,11 @@ from scipy import linalg, signal
 
 from .filters import cfc_coefficients, minus_3db_frequency_hz
 
-
 FLOOR_FRACTION = 1.0e-2
 ENVELOPE_FRACTION = 1.0 / 16.0
 DECIMATION_NYQUIST_RATIO = 4.0
-MESH_INFLATION = 2.0
+MESH_INFLATION = 1.0
+SHIFT_INFLATION = 2.0  # parameter shift bound: Richardson's first-order error, 2 delta [A]
 BIC_SIGNIFICANT = 10.0  # Kass & Raftery: very strong evidence
 BIC_TIE = 6.0  # within this of the best: no strong preference
 

@@ -1,8 +1,10 @@
 """The diagnosis report (API.md ``diagnosis``): ranking, evidence, tie, unexplained residual.
 
 - ``delta_bic`` = BIC(model + effect, fitted) - BIC(model), on whitened residuals
-  (``diagnosis_likelihood``); negative is better. ``significant``: the best is below
-  ``-BIC_SIGNIFICANT``. A ``tie``: every significant candidate within ``BIC_TIE`` of the best.
+  (``diagnosis_likelihood``); negative is better. The ranking: plausible fits by delta_bic,
+  then fits pinned at a bound, then candidates only screened. ``significant``: the first is
+  below ``-BIC_SIGNIFICANT``. A ``tie``: every significant plausible candidate within
+  ``BIC_TIE`` of the first.
 - ``error_reduction_pct[channel]`` = 100 (1 - NRMSE_after / NRMSE_before) on the comparison
   grid (NRMSE as ``compare``: range of the test curve); ``windows``: the stage windows where
   a channel's NRMSE falls by at least a quarter and by more than the window's noise floor.
@@ -32,13 +34,13 @@ from .diagnosis_likelihood import BIC_SIGNIFICANT, BIC_TIE
 from .localize import localize
 from .metrics import nrmse_pct
 
-UNEXPLAINED_CHI2 = 4.0
+UNEXPLAINED_CHI2 = 2.0
 PIN_FRACTION = 0.01
 
 
 def fit_measurement_effect(state, effect, measurement) -> dict[str, Any]:
     """Bounded least squares of a measurement-chain effect on the baseline's channels."""
-    from .diagnose import measurement_curves, whitened_of
+    from .diagnosis_rounds import measurement_curves, whitened_of
 
     def fun(u):
         curves, _ = measurement_curves(state, effect, to_params(effect, u), measurement)
@@ -131,11 +133,15 @@ def _entry(state, name, params, curves, hist, u, jac, chi2, fitted, t_us, n_tota
     }
     if fitted and jac is not None:
         w_mesh, mesh_source = _whitened_mesh(state, name)
-        unc = uncertainty(effect, u, jac, chi2, n_total, w_mesh)
+        evaluated = state.fits[name].evaluated if name in state.fits else None
+        unc = uncertainty(effect, u, jac, chi2, n_total, w_mesh, evaluated)
         item["interval_includes"] = (
-            "95 % statistical half-width plus the parameter shift of 2x " + mesh_source
+            "3 standard errors plus the parameter shift of 2x "
+            + mesh_source
+            + ", widened to every solved point within the likelihood-ratio bound"
             if w_mesh is not None
-            else "95 % statistical half-width"
+            else "3 standard errors, widened to every solved point within the likelihood-ratio "
+            "bound"
         )
         item["param_intervals"] = unc["intervals"]
         item["identifiable"] = unc["identifiable"]
@@ -151,12 +157,15 @@ def own_mesh_delta(state, name: str) -> dict[str, np.ndarray] | None:
     A physical leader had one solve at half the element size there; a measurement-chain
     effect's is its transform of the baseline's mesh pair (no solve).
     """
-    from .diagnose import BASELINE_FINE, fine_key
+    from .diagnosis_rounds import fine_key
+    from .diagnosis_state import BASELINE_FINE
 
     if name in state.fits:
         key = state.fits[name].center_key
         if fine_key(key) in state.curves:
-            return {c: state.curves[fine_key(key)][c] - state.curves[key][c] for c in state.channels}
+            return {
+                c: state.curves[fine_key(key)][c] - state.curves[key][c] for c in state.channels
+            }
         return None
     if name in state.measurement_fits and BASELINE_FINE in state.full:
         m = state.measurement_fits[name]
@@ -169,7 +178,7 @@ def own_mesh_delta(state, name: str) -> dict[str, np.ndarray] | None:
 
 
 def _whitened_mesh(state, name: str) -> tuple[np.ndarray | None, str]:
-    from .diagnosis_likelihood import MESH_INFLATION
+    from .diagnosis_likelihood import SHIFT_INFLATION
 
     own = own_mesh_delta(state, name)
     if own is not None:
@@ -180,7 +189,7 @@ def _whitened_mesh(state, name: str) -> tuple[np.ndarray | None, str]:
     else:
         return None, "none (no mesh check)"
     w = np.concatenate(
-        [MESH_INFLATION * state._errors[c].whiten(deltas[c]) for c in state.channels]
+        [SHIFT_INFLATION * state._errors[c].whiten(deltas[c]) for c in state.channels]
     )
     return w, source
 
@@ -253,7 +262,7 @@ def build_report(state, measurement) -> dict[str, Any]:
     t_us = {c: prepare_channel(state.full["baseline"], measurement[c]).grid.t_s * 1e6
             for c in state.channels}  # fmt: skip
     n_total = int(sum(state._errors[c].n for c in state.channels))
-    from .diagnose import whitened_of
+    from .diagnosis_rounds import whitened_of
 
     w_base = whitened_of(state, state.curves["baseline"])
     chi2_base = float(w_base @ w_base)
@@ -291,15 +300,23 @@ def build_report(state, measurement) -> dict[str, Any]:
             continue
         hists[name] = h
         ranking.append(item)
-    ranking.sort(key=lambda e: (not e["fitted"], np.inf if e["delta_bic"] is None
-                                else e["delta_bic"]))  # fmt: skip
+    # fitted and plausible first, then fitted but pinned at a bound, then screened only:
+    # a fit pinned at a bound asks for more than the effect's declared range allows
+    ranking.sort(
+        key=lambda e: (
+            not e["fitted"],
+            not e["plausible"],
+            np.inf if e["delta_bic"] is None else e["delta_bic"],
+        )
+    )
     fitted = [e for e in ranking if e["fitted"]]
     best = fitted[0] if fitted else None
+    plausible_fits = [e for e in fitted if e["plausible"]]
     significant = bool(best is not None and best["delta_bic"] < -BIC_SIGNIFICANT)
     tie = None
     separate = None
     if significant:
-        close = [e["effect"] for e in fitted
+        close = [e["effect"] for e in plausible_fits
                  if e["delta_bic"] < -BIC_SIGNIFICANT
                  and e["delta_bic"] - best["delta_bic"] < BIC_TIE]  # fmt: skip
         if len(close) > 1:
@@ -316,9 +333,13 @@ def build_report(state, measurement) -> dict[str, Any]:
     unexplained = {"channels": sorted(signature), "signature": signature} if signature else None
     verdict = _verdict(significant, best, tie, unexplained)
     baseline = {
-        "chi2_per_sample": {c: float(np.sum(state._errors[c].whiten(
-            state.curves["baseline"][c] - test[c]) ** 2) / state._errors[c].n)
-            for c in state.channels},  # fmt: skip
+        "chi2_per_sample": {
+            c: float(
+                np.sum(state._errors[c].whiten(state.curves["baseline"][c] - test[c]) ** 2)
+                / state._errors[c].n
+            )
+            for c in state.channels
+        },  # fmt: skip
         "nrmse_pct": {c: nrmse_pct(state.curves["baseline"][c], test[c]) for c in state.channels},
         "noise_floor_nrmse_pct": {
             c: 100.0 * state._errors[c].sigma / float(np.ptp(test[c])) for c in state.channels

@@ -1,9 +1,12 @@
 """Synthetic measurements for the hidden-effect protocol (VALIDATION.md 6) and benchmarks.
 
-A "test" channel is a model run's channel as a real test would record it [A]: white sensor
-noise added to the true signal, then the channel's CFC filter (SAE J211, the data carry it),
-with the file's ``sigma`` the standard deviation of that filtered noise and ``cfc`` declared so
-that ``compare`` filters the model the same way.
+A "test" channel is a model run's channel as a real test would record it [A]: the true signal
+through the channel's CFC filter (SAE J211, the data carry it) plus white sensor noise through
+the same filter, with the file's ``sigma`` the standard deviation of that filtered noise and
+``cfc`` declared so that ``compare`` filters the model the same way. The noise is drawn and
+filtered over a record longer by ``NOISE_PAD`` samples at each end and then cut, as a recorder
+running before and after the event gives: filtering only the event's samples would leave the
+raw (unfiltered) noise at the two end samples, where the J211 end padding pins the output.
 """
 
 from __future__ import annotations
@@ -30,6 +33,9 @@ NOISE_FRACTION = {
     "heart.pressure": 0.03,
     "sternum.accel": 0.05,
 }
+
+
+NOISE_PAD = 2000
 
 
 def filtered_noise_sigma(n: int, dt_s: float, cfc: float | None) -> float:
@@ -65,8 +71,11 @@ def synthetic_measurement(
         c = cfc.get(name)
         sigma = noise_fraction.get(name, 0.0) * float(np.ptp(truth))
         unit = sigma / filtered_noise_sigma(truth.size, hist.dt_s, c) if sigma > 0 else 0.0
-        raw = truth + unit * rng.standard_normal(truth.size)
-        values = cfc_filter(raw, hist.dt_s, c) if c is not None else raw
+        noise = unit * rng.standard_normal(truth.size + 2 * NOISE_PAD)
+        if c is not None:
+            noise = cfc_filter(noise, hist.dt_s, c)
+            truth = cfc_filter(truth, hist.dt_s, c)
+        values = truth + noise[NOISE_PAD : NOISE_PAD + truth.size]
         out.channels[name] = make_channel(
             name, hist.units.get(name, ""), t, [values], cfc=c, sigma=sigma if sigma > 0 else None
         )

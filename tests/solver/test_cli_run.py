@@ -73,3 +73,28 @@ def test_sequence_writes_one_csv_per_shot_and_the_table_to_stderr(tmp_path, caps
     assert not out_csv.exists()
     for k in (1, 2):
         assert "bfd" in read_measurement_csv(tmp_path / f"OUT.shot{k}.csv").channels
+
+
+def test_compare_a_run_with_its_own_histories_scores_perfectly(tmp_path, capsys):
+    from solver.cli import compare_command
+
+    spec = _write(tmp_path, paper_spec(solver={"t_end_us": 150, "mesh_scale": 2.0}))
+    csv = tmp_path / "self.csv"
+    assert run_command([spec, "--histories", str(csv)]) == 0
+    capsys.readouterr()
+    assert compare_command([spec, str(csv), "--out", str(tmp_path / "rep.json")]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["diagnosis"] is None
+    bfd = report["metrics"]["bfd"]
+    assert bfd["nrmse_pct"] < 0.01 and bfd["iso18571"]["R"] > 0.99
+
+
+def test_compare_names_a_broken_measurement(tmp_path, capsys):
+    from solver.cli import compare_command
+
+    spec = _write(tmp_path, paper_spec())
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time_s,bfd [m]\n0,0\nx,1\n")
+    assert compare_command([spec, str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.csv" in err and "line 3" in err

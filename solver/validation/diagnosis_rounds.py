@@ -1,0 +1,224 @@
+"""The rounds of a diagnosis: screen, line search, fit rounds, mesh checks (``diagnosis_fit``).
+
+Each function reads the solved curves in the state and adds the next round's requests.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from ..effects import Effect, catalog
+from ..result import Histories
+from .channelset import ChannelSet
+from .compare import prepare_channel
+from .diagnosis_fit import (
+    LINE_FRACTIONS,
+    MAX_TRIAL_ROUNDS,
+    MIN_STEP,
+    PROBE_FRACTION,
+    PRUNE_BIC,
+    FitState,
+    fd_points,
+    jacobian,
+    line_point,
+    linearised_step,
+    off_u,
+    parabola_min,
+    probe_u,
+    screen_step,
+    step_bounds,
+    to_params,
+    to_u,
+    update_radius,
+)
+from .diagnosis_likelihood import BIC_TIE
+from .diagnosis_state import BASELINE, DiagnosisState, _request, effect_key
+
+
+def whitened_of(state: DiagnosisState, curves: dict[str, np.ndarray]) -> np.ndarray:
+    assert state._errors is not None and state._test is not None
+    return np.concatenate(
+        [state._errors[c].whiten(curves[c] - state._test[c]) for c in state.channels]
+    )
+
+
+def measurement_curves(
+    state: DiagnosisState, effect: Effect, params: dict[str, float], measurement: ChannelSet
+) -> tuple[dict[str, np.ndarray], Histories]:
+    """A measurement-chain effect on the baseline's channels (no solve)."""
+    base = state.full[BASELINE]
+    hist = Histories(base.t0_s, base.dt_s, {k: v.copy() for k, v in base.channels.items()})
+    effect.transform(hist, params)
+    return {c: prepare_channel(hist, measurement[c]).model for c in state.channels}, hist
+
+
+def screen(state: DiagnosisState, measurement: ChannelSet) -> None:
+    known = catalog()
+    w_base = whitened_of(state, state.curves[BASELINE])
+    for name in state.candidates:
+        effect = known[name]
+        if name in state.screen:
+            continue
+        params = to_params(effect, probe_u(effect))
+        if effect.kind == "measurement":
+            curves, _ = measurement_curves(state, effect, params, measurement)
+        else:
+            curves = state.curves[effect_key(name, params)]
+        s_w = whitened_of(state, curves) - w_base
+        a, reduction = screen_step(w_base, s_w, step_bounds(effect))
+        u0 = off_u(effect) + a * (probe_u(effect) - off_u(effect))
+        state.screen[name] = {
+            "no_signal": bool(np.all(s_w == 0.0)),
+            "step": a,
+            "reduction": reduction,
+            "start": to_params(effect, u0),
+        }
+
+
+def start_fits(state: DiagnosisState, measurement: ChannelSet) -> None:
+    from .diagnosis_report import fit_measurement_effect
+
+    known = catalog()
+    physical = [
+        n
+        for n in state.candidates
+        if known[n].kind == "physical" and state.screen[n]["reduction"] > 0.0
+    ]
+    physical.sort(key=lambda n: -state.screen[n]["reduction"])
+    for name in physical[: state.max_fits]:
+        effect = known[name]
+        fit = FitState(name=name)
+        fit.center, fit.center_key = off_u(effect), BASELINE
+        w0 = whitened_of(state, state.curves[BASELINE])
+        fit.chi2, fit.w = float(w0 @ w0), w0
+        state.fits[name] = fit
+        fit.line = _line_fractions(state, name)
+        for f in fit.line:
+            _request(state, effect_key(name, to_params(effect, line_point(effect, f))))
+    for name in state.candidates:
+        effect = known[name]
+        if effect.kind == "measurement" and state.screen[name]["reduction"] > 0.0:
+            state.measurement_fits[name] = fit_measurement_effect(state, effect, measurement)
+
+
+def _line_fractions(state: DiagnosisState, name: str) -> tuple[float, ...]:
+    """The line points to solve: toward the far end of the range, or to the other side of an
+    interior default when the screen's step points there."""
+    if state.screen[name]["step"] < 0.0:
+        return (-PROBE_FRACTION, -2.0 * PROBE_FRACTION)
+    return LINE_FRACTIONS
+
+
+def line_round(state: DiagnosisState) -> None:
+    """Pick each leading candidate's start on its probe line (``diagnosis_fit``)."""
+    known = catalog()
+    for fit in state.fits.values():
+        effect = known[fit.name]
+        fractions, chi2s = [0.0], [fit.chi2]
+        for f in (PROBE_FRACTION, *fit.line):
+            w = whitened_of(
+                state, state.curves[effect_key(fit.name, to_params(effect, line_point(effect, f)))]
+            )
+            fractions.append(f)
+            chi2s.append(float(w @ w))
+            fit.evaluated.append((line_point(effect, f).tolist(), float(w @ w)))
+        fit.solves += len(fit.line)
+        fit.history.append({"line": dict(zip(fractions, chi2s, strict=True))})
+        fit.trial = line_point(effect, parabola_min(fractions, chi2s))
+        _request_trial(state, effect, fit)
+
+
+def _trial_keys(effect: Effect, u: np.ndarray) -> list[str]:
+    return [effect_key(effect.name, to_params(effect, v)) for v in [u, *fd_points(u)]]
+
+
+def _request_trial(state: DiagnosisState, effect: Effect, fit: FitState) -> None:
+    for key in _trial_keys(effect, fit.trial):
+        _request(state, key)
+
+
+def fit_round(state: DiagnosisState) -> None:
+    known = catalog()
+    for fit in state.fits.values():
+        if fit.done or fit.trial is None:
+            continue
+        effect = known[fit.name]
+        keys = _trial_keys(effect, fit.trial)
+        # parameters are rounded to 6 digits in the spec: use the values actually run
+        points = [to_u(effect, json.loads(k.split(":", 1)[1])) for k in keys]
+        ws = [whitened_of(state, state.curves[k]) for k in keys]
+        chi2 = float(ws[0] @ ws[0])
+        fit.evaluated.extend((p.tolist(), float(w @ w)) for p, w in zip(points, ws, strict=True))
+        fit.solves += len(keys)
+        fit.rounds += 1
+        fit.history.append({"params": to_params(effect, points[0]), "chi2": chi2})
+        step = float(np.max(np.abs(points[0] - fit.center)))
+        actual, predicted = fit.chi2 - chi2, fit.chi2 - fit.predicted
+        if fit.jac is not None:
+            fit.radius = update_radius(fit.radius, step, actual, predicted)
+        if chi2 < fit.chi2:
+            first = fit.jac is None
+            jac = jacobian(ws[0], points[0], list(zip(points[1:], ws[1:], strict=True)))
+            # the forward difference is a secant: it holds at either end, so the best of the
+            # trial and its neighbours becomes the centre
+            chi2s = [float(w @ w) for w in ws]
+            b = int(np.argmin(chi2s))
+            fit.center, fit.center_key, fit.chi2, fit.w = points[b], keys[b], chi2s[b], ws[b]
+            fit.jac = jac
+            converged = not first and (step < MIN_STEP or actual < 1e-3 * chi2)
+        else:
+            converged = fit.radius < MIN_STEP
+        if converged or fit.rounds > MAX_TRIAL_ROUNDS:
+            fit.done, fit.trial = True, None
+    leader = min((f.chi2 for f in state.fits.values()), default=np.inf)
+    for fit in state.fits.values():
+        if fit.done or fit.trial is None:
+            continue
+        if fit.chi2 - leader > PRUNE_BIC:
+            fit.done, fit.trial = True, None
+            fit.history.append({"stopped": "far behind the leading candidate"})
+            continue
+        effect = known[fit.name]
+        if fit.jac is None:  # still at off without a Jacobian: shorten the screen's step
+            trial = fit.center + 0.25 * (fit.trial - fit.center)
+            fit.predicted = 0.0
+        else:
+            trial = linearised_step(fit.w, fit.jac, fit.center, fit.radius)
+            fit.predicted = float(np.sum((fit.w + fit.jac @ (trial - fit.center)) ** 2))
+        if np.max(np.abs(trial - fit.center)) < MIN_STEP:
+            fit.done, fit.trial = True, None
+            continue
+        fit.trial = trial
+        _request_trial(state, effect, fit)
+    if all(f.done for f in state.fits.values()):
+        request_mesh_checks(state)
+
+
+def fine_key(key: str) -> str:
+    return f"{key}@mesh/2"
+
+
+def _leaders(state: DiagnosisState) -> list[str]:
+    """The best fitted physical candidate and those within the tie margin of it (at most 2)."""
+    known = catalog()
+    n_total = sum(e.n for e in state._errors.values())
+
+    def score(f: FitState) -> float:
+        return f.chi2 + len(known[f.name].params) * np.log(n_total)
+
+    fitted = sorted((f for f in state.fits.values() if f.jac is not None), key=score)
+    if not fitted:
+        return []
+    best = score(fitted[0])
+    return [f.name for f in fitted[:2] if score(f) - best < BIC_TIE]
+
+
+def request_mesh_checks(state: DiagnosisState) -> None:
+    """One solve at half the element size at each leader's fitted point (its own mesh error)."""
+    if not state.mesh_error or state.stage == "mesh_check":
+        return
+    state.stage = "mesh_check"
+    for name in _leaders(state):
+        _request(state, fine_key(state.fits[name].center_key))

@@ -1,0 +1,187 @@
+"""The diagnosis's state between rounds, its solve requests and their keys.
+
+A solve is named by a key: ``baseline``, ``<effect>:<params JSON>`` (the baseline plus one
+effect), either with ``@mesh/2`` for the same at half the element size. ``to_json`` /
+``from_json`` carry a state between rounds (for a service that runs each round's solves as
+child jobs); the measurement is not part of it and is passed again to every round.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..result import Histories
+from ..spec import JobSpec, expand, parse_spec, with_effects
+from .channelset import ChannelSet
+from .diagnosis_fit import FitState
+from .diagnosis_likelihood import ChannelErrorModel
+
+BASELINE = "baseline"
+BASELINE_FINE = "baseline@mesh/2"
+MAX_FITS = 3
+
+
+@dataclass
+class SolveRequest:
+    key: str
+    spec: JobSpec
+
+
+@dataclass
+class DiagnosisState:
+    """Everything between rounds (see module docstring)."""
+
+    spec: dict[str, Any]
+    channels: list[str]
+    candidates: list[str]
+    mesh_error: bool = True
+    max_fits: int = MAX_FITS
+    stage: str = "screen"
+    requests: list[SolveRequest] = field(default_factory=list)
+    curves: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    full: dict[str, Histories] = field(default_factory=dict)
+    fits: dict[str, FitState] = field(default_factory=dict)
+    screen: dict[str, dict[str, Any]] = field(default_factory=dict)
+    measurement_fits: dict[str, dict[str, Any]] = field(default_factory=dict)
+    solves: int = 0
+    rounds: int = 0
+    report: dict[str, Any] | None = None
+    _errors: dict[str, ChannelErrorModel] | None = None
+    _test: dict[str, np.ndarray] | None = None
+    _measurement: ChannelSet | None = None
+
+    @property
+    def done(self) -> bool:
+        return self.stage == "done"
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-able copy (arrays as lists); the measurement is not included."""
+        return state_to_json(self)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> DiagnosisState:
+        return state_from_json(data)
+
+
+def effect_key(name: str, params: dict[str, float]) -> str:
+    return f"{name}:{json.dumps(params, sort_keys=True)}"
+
+
+def _spec_for(state: DiagnosisState, key: str) -> JobSpec:
+    base = parse_spec(state.spec)
+    if key.endswith("@mesh/2"):
+        data = copy.deepcopy(state.spec)
+        solver = data.setdefault("solver", {})
+        solver["mesh_scale"] = 0.5 * expand(base)["solver"]["mesh_scale"]
+        base = parse_spec(data)
+        key = key[: -len("@mesh/2")]
+    if key == BASELINE:
+        return base
+    name, params = key.split(":", 1)
+    return with_effects(base, [(name, json.loads(params))])
+
+
+def _request(state: DiagnosisState, key: str) -> None:
+    if key not in state.curves and all(r.key != key for r in state.requests):
+        state.requests.append(SolveRequest(key, _spec_for(state, key)))
+
+
+def _request(state: DiagnosisState, key: str) -> None:
+    if key not in state.curves and all(r.key != key for r in state.requests):
+        state.requests.append(SolveRequest(key, _spec_for(state, key)))
+
+
+def _arrays(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: np.asarray(v, dtype=float) for k, v in d.items()}
+
+
+def _fit_to_json(f: FitState) -> dict[str, Any]:
+    out = {}
+    for k, v in vars(f).items():
+        out[k] = v.tolist() if isinstance(v, np.ndarray) else v
+    return out
+
+
+def _fit_from_json(d: dict[str, Any]) -> FitState:
+    f = FitState(name=d["name"])
+    for k, v in d.items():
+        if k in ("center", "jac", "w", "trial") and v is not None:
+            v = np.asarray(v, dtype=float)
+        elif k == "line":
+            v = tuple(v)
+        elif k == "evaluated":
+            v = [(list(p), float(c)) for p, c in v]
+        setattr(f, k, v)
+    return f
+
+
+def state_to_json(state: DiagnosisState) -> dict[str, Any]:
+    """Everything but the measurement and the derived error model, as JSON types."""
+    meas_fits = {}
+    for name, m in state.measurement_fits.items():
+        meas_fits[name] = {
+            "params": m["params"],
+            "u": m["u"].tolist(),
+            "jac": m["jac"].tolist(),
+            "chi2": m["chi2"],
+            "curves": {c: v.tolist() for c, v in m["curves"].items()},
+            "hist": m["hist"].to_json(),
+        }
+    return {
+        "spec": state.spec,
+        "channels": state.channels,
+        "candidates": state.candidates,
+        "mesh_error": state.mesh_error,
+        "max_fits": state.max_fits,
+        "stage": state.stage,
+        "requests": [r.key for r in state.requests],
+        "curves": {k: {c: v.tolist() for c, v in d.items()} for k, d in state.curves.items()},
+        "full": {k: h.to_json() for k, h in state.full.items()},
+        "fits": {k: _fit_to_json(f) for k, f in state.fits.items()},
+        "screen": state.screen,
+        "measurement_fits": meas_fits,
+        "solves": state.solves,
+        "rounds": state.rounds,
+        "report": state.report,
+    }
+
+
+def _histories(d: dict[str, Any]) -> Histories:
+    chans = {k: np.asarray(v["values"], dtype=float) for k, v in d["channels"].items()}
+    units = {k: v["unit"] for k, v in d["channels"].items()}
+    return Histories(d["t0_s"], d["dt_s"], chans, units)
+
+
+def state_from_json(d: dict[str, Any]) -> DiagnosisState:
+    """The inverse of ``state_to_json`` (the error model is rebuilt on the next round)."""
+    state = DiagnosisState(
+        spec=d["spec"],
+        channels=list(d["channels"]),
+        candidates=list(d["candidates"]),
+        mesh_error=d["mesh_error"],
+        max_fits=d["max_fits"],
+        stage=d["stage"],
+        curves={k: _arrays(v) for k, v in d["curves"].items()},
+        full={k: _histories(h) for k, h in d["full"].items()},
+        fits={k: _fit_from_json(f) for k, f in d["fits"].items()},
+        screen=d["screen"],
+        solves=d["solves"],
+        rounds=d["rounds"],
+        report=d["report"],
+    )
+    for name, m in d["measurement_fits"].items():
+        state.measurement_fits[name] = {
+            "params": m["params"],
+            "u": np.asarray(m["u"]),
+            "jac": np.asarray(m["jac"]),
+            "chi2": m["chi2"],
+            "curves": _arrays(m["curves"]),
+            "hist": _histories(m["hist"]),
+        }
+    state.requests = [SolveRequest(k, _spec_for(state, k)) for k in d["requests"]]
+    return state

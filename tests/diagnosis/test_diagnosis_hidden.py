@@ -1,0 +1,123 @@
+"""The hidden-effect protocol (VALIDATION.md 6) on the paper's thorax case.
+
+For every effect of the catalog but ``compaction`` (it needs earlier hits: with a single shot
+its signal is exactly zero, so it is tested on a shot sequence with issue 7): synthetic
+measurements of the case plus the effect at a strength the diagnosis is not told, solved at
+mesh_scale 0.5 while the diagnosis runs at 1.0, with noise and CFC bandwidth on bfd,
+right_lung.pressure, heart.pressure and sternum.accel (``diagnosis_synthetic``). The diagnosis
+from the baseline must rank the hidden effect first (or in a reported tie), its intervals
+must hold the hidden parameters (or, where the report says they are not separately
+identifiable, the identifiable combination must hold the hidden one), and with the effect
+added each channel's NRMSE must be within 1.5 x its noise floor plus the mesh difference
+(measured here: the run at 1.0 against 0.5, see ``tolerance_pct``).
+Null case: noise only, nothing recommended. Out-of-catalog case: a ringing on BFD no effect
+makes comes back unexplained. Seeds are fixed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from diagnosis_cases import (
+    HIDDEN,
+    NOISE_SEED,
+    TRUTH_MESH,
+    mesh_difference_pct,
+    paper_spec,
+    ringing,
+    solve,
+)
+
+from solver.effects import catalog
+from solver.validation.diagnose import diagnose
+from solver.validation.diagnosis_fit import to_u
+from solver.validation.diagnosis_synthetic import synthetic_measurement
+
+pytestmark = pytest.mark.slow
+FIGURES: dict[str, dict] = {}
+
+
+def hidden_measurement(name: str | None, seed: int, distortion=None):
+    effects = [(name, HIDDEN[name])] if name else None
+    truth = solve(paper_spec(TRUTH_MESH, effects))
+    return synthetic_measurement(truth, seed=seed, distortion=distortion)
+
+
+def tolerance_pct(report, name, measurement) -> dict[str, float]:
+    """1.5 x noise floor + the mesh difference (per channel, %).
+
+    The mesh difference is the baseline's (1.0 against 0.5); where the hidden effect's own
+    run differs more between the two meshes, that larger difference is the floor the coarse
+    model can reach, and it is used instead (stated in the test's figures).
+    """
+    base_mesh = mesh_difference_pct(None, measurement)
+    own_mesh = mesh_difference_pct([(name, HIDDEN[name])], measurement)
+    floor = report["baseline"]["noise_floor_nrmse_pct"]
+    FIGURES.setdefault(name, {})["mesh_pct"] = {"baseline": base_mesh, "with_effect": own_mesh}
+    return {c: 1.5 * floor[c] + max(base_mesh[c], own_mesh[c]) for c in measurement.names}
+
+
+def hidden_inside(effect, item) -> bool:
+    ident = item["identifiable"] or {}
+    if not ident.get("separately", True):
+        v = ident["combination"]
+        u = to_u(effect, HIDDEN[effect.name])
+        value = sum(v[p.name] * u[i] for i, p in enumerate(effect.params))
+        lo, hi = ident["interval"]
+        return bool(lo - 1e-9 <= value <= hi + 1e-9)
+    return all(
+        item["param_intervals"][k][0] - 1e-9 <= val <= item["param_intervals"][k][1] + 1e-9
+        for k, val in HIDDEN[effect.name].items()
+    )
+
+
+@pytest.mark.parametrize("name", sorted(HIDDEN))
+def test_hidden_effect_is_found_fitted_and_closes_the_error(name):
+    measurement = hidden_measurement(name, NOISE_SEED[name])
+    report = diagnose(paper_spec(), measurement, solve=solve)
+    assert report["significant"], report["verdict"]
+    top = report["ranking"][0]["effect"]
+    assert top == name or (report["tie"] and name in report["tie"]), report["verdict"]
+    item = next(e for e in report["ranking"] if e["effect"] == name)
+    tol = tolerance_pct(report, name, measurement)
+    FIGURES[name].update(
+        rank=[e["effect"] for e in report["ranking"]].index(name) + 1,
+        tie=report["tie"],
+        hidden=HIDDEN[name],
+        fitted=item["params"],
+        intervals=item["param_intervals"],
+        identifiable=item["identifiable"],
+        nrmse=item["nrmse_pct"],
+        tolerance=tol,
+        delta_bic=item["delta_bic"],
+        solves=report["solves"],
+    )
+    assert item["plausible"]
+    assert hidden_inside(catalog()[name], item), (item["params"], item["param_intervals"])
+    for channel, values in item["nrmse_pct"].items():
+        assert values["after"] <= tol[channel], (channel, values, tol[channel])
+
+
+def test_null_case_recommends_nothing():
+    measurement = hidden_measurement(None, 7)
+    report = diagnose(paper_spec(), measurement, solve=solve)
+    best = min(e["delta_bic"] for e in report["ranking"] if e["delta_bic"] is not None)
+    FIGURES["null"] = {"best_delta_bic": best, "verdict": report["verdict"]}
+    assert not report["significant"], report["verdict"]
+    assert report["tie"] is None
+    assert report["unexplained"] is None
+
+
+def test_out_of_catalog_ringing_is_unexplained():
+    truth = solve(paper_spec(TRUTH_MESH))
+    t = truth.t_s
+    span = float(np.ptp(truth.channels["bfd"]))
+    # 20 % of the BFD range at 1.2 kHz from 150 us, decaying over 500 us
+    distortion = {"bfd": ringing(t, 0.2 * span, 1200.0, 150e-6, 500e-6)}
+    measurement = hidden_measurement(None, 11, distortion=distortion)
+    report = diagnose(paper_spec(), measurement, solve=solve)
+    FIGURES["out_of_catalog"] = {"verdict": report["verdict"], "unexplained": report["unexplained"]}
+    assert report["unexplained"] is not None, report["verdict"]
+    assert "bfd" in report["unexplained"]["channels"]
+    sig = report["unexplained"]["signature"]["bfd"]
+    assert 0.8 < sig["dominant_frequency_khz"] < 1.6
