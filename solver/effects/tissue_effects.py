@@ -7,6 +7,9 @@ density changes, the lumped masses follow (``model_edits.refresh_masses``).
 
 from __future__ import annotations
 
+import json
+from importlib import resources
+
 import numpy as np
 
 from ..assembly import ShotModel
@@ -163,6 +166,17 @@ def apply_compaction(model: ShotModel, params: dict[str, float]) -> None:
     model.tmat_table = np.ascontiguousarray(np.vstack(table))
     model.tmat = tmat
     refresh_masses(model)
+    # the compacted layer's permanent set recesses the body's surface under the earlier hits:
+    # a local gap between insert and chest (the paper's "contact paths" change) [A]; its depth
+    # is the volumetric set times the top layer's thickness (the muscle layer, D0)
+    if len(model.surf) and model.geometry is not None and eps > 0.0:
+        top = model.geometry.bands[0].layers[0]
+        thickness = top.z_bottom_m - top.z_top_m
+        r_s = model.tx0[model.surf, 0]
+        f_s = np.zeros_like(r_s)
+        for hit in hits:
+            f_s += ring_overlap_fraction(r_s, float(hit["offset_m"]), radius)
+        model.gap0[:] += np.clip(f_s, 0.0, 1.0) * eps * thickness
 
 
 CAVITY_GAPS = Effect(
@@ -259,6 +273,16 @@ STRAIN_RATE_HARDENING = Effect(
     apply=apply_strain_rate_hardening,
 )
 
+
+def _load_compaction_defaults() -> dict[str, float]:
+    """Calibrated defaults of ``compaction`` (data, written by tools/calibrate_compaction.py)."""
+    text = resources.files("solver").joinpath("data", "compaction_defaults.json").read_text()
+    data = json.loads(text)
+    return {k: float(data[k]["value"]) for k in ("stiffening", "permanent_set", "radius_mm")}
+
+
+_COMPACTION_DEFAULTS = _load_compaction_defaults()
+
 COMPACTION = Effect(
     name="compaction",
     summary="Soft tissue compacted by earlier hits: permanent set and stiffening",
@@ -268,19 +292,27 @@ COMPACTION = Effect(
         "'prior_hits'); on a single shot it does nothing."
     ),
     params=(
-        EffectParam("stiffening", "1", 0.0, 0.0, 1.0, "[A] modulus increase s_c of hit tissue"),
+        EffectParam(
+            "stiffening",
+            "1",
+            _COMPACTION_DEFAULTS["stiffening"],
+            0.0,
+            1.0,
+            "[A] modulus increase s_c of hit tissue (solver/data/compaction_defaults.json)",
+        ),
         EffectParam(
             "permanent_set",
             "1",
-            0.0,
+            _COMPACTION_DEFAULTS["permanent_set"],
             0.0,
             0.1,
-            "[A] volumetric permanent set; the paper's late stable stage keeps a set of a few %",
+            "volumetric permanent set; default calibrated to the paper's multi-hit observation "
+            "(tools/calibrate_compaction.py, solver/data/compaction_defaults.json)",
         ),
         EffectParam(
             "radius_mm",
             "mm",
-            40.0,
+            _COMPACTION_DEFAULTS["radius_mm"],
             10.0,
             80.0,
             "[A] radius of the compacted zone around an earlier impact point",
@@ -289,7 +321,7 @@ COMPACTION = Effect(
     channels=PHYSICAL_CHANNELS,
     source="PHYSICS.md 2.4; tissue_materials (stiffening, permanent_set)",
     equations="f_e = min(1, sum_hits acos((r^2+d^2-a^2)/(2 r d))/pi); s_c,e = f_e s_c; "
-    "eps_ps,e = f_e eps_ps",
+    "eps_ps,e = f_e eps_ps; surface recess (contact gap) f_s eps_ps t_top",
     apply=apply_compaction,
 )
 
