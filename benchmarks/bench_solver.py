@@ -173,7 +173,9 @@ def main() -> None:
         _, out_ready = fresh_process(start, cold_env)
     cold, cached = json.loads(out_cold), json.loads(out_cached)
     print("start-up (fresh processes):")
-    print(f"  cached start (import + warm_up, kernels ready): {json.loads(out_ready)['ready_s']:.2f} s")
+    print(
+        f"  cached start (import + warm_up, kernels ready): {json.loads(out_ready)['ready_s']:.2f} s"
+    )
     print(
         f"  empty numba cache: first result after {cold['first_result_s']:.1f} s (process {wall_cold:.1f} s)"
     )
