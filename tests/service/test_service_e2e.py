@@ -144,6 +144,29 @@ def test_paper_b1_over_http(server: Server) -> None:
     assert re.search(r"babt_solve_seconds_count [1-9]", metrics)
 
 
+def test_five_shot_sequence_over_http(server: Server) -> None:
+    """Issue 7: five shot summaries, the group table and per-shot histories through the API."""
+    spec = json.loads((ROOT / "examples" / "paper_b1_five_shots.json").read_text())
+    spec["solver"]["t_end_us"] = 400
+    location = server.submit(spec)
+    job = server.wait(location)
+    assert job["status"] == "succeeded", job
+    result = server.http.get(f"{location}/result").json()
+    assert len(result["shots"]) == 5
+    group = result["group"]
+    assert len(group["right_lung_max_pa"]) == len(group["right_lung_first_peak_pa"]) == 5
+    peaks = []
+    for k in range(1, 6):
+        js = server.http.get(
+            f"{location}/histories", params={"shot": k, "channels": "right_lung.pressure"}
+        ).json()
+        peaks.append(
+            max(v for v in js["channels"]["right_lung.pressure"]["values"] if v is not None)
+        )
+    assert peaks == pytest.approx(group["right_lung_max_pa"], rel=1e-9)
+    assert server.http.get(f"{location}/histories", params={"shot": 6}).status_code == 404
+
+
 def test_the_same_physics_reuses_the_result(server: Server) -> None:
     first = server.wait(server.submit(PAPER_B1))
     renamed = server.wait(server.submit({**PAPER_B1, "name": "the same case, renamed"}))
