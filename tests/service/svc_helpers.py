@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import secrets
 import signal
@@ -85,6 +86,19 @@ def pg_cleanup() -> None:
         for name in filter(None, names):
             conn.exec_driver_sql(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
     admin.dispose()
+
+
+# the paper's case cut short and coarse, for tests about plumbing, and a tiny measurement CSV
+SHORT_SPEC: dict[str, Any] = json.loads((ROOT / "examples" / "paper_b1.json").read_text())
+SHORT_SPEC["solver"].update(t_end_us=200, mesh_scale=2)
+TINY_CSV = "time_s,bfd [mm]\n" + "\n".join(f"{k * 1e-6:e},{k * 0.1:e}" for k in range(50)) + "\n"
+
+
+def problem(r: Any, status: int) -> dict[str, Any]:
+    """The body of a problem+json answer with ``status``."""
+    assert r.status_code == status, r.text
+    assert r.headers["content-type"].startswith("application/problem+json")
+    return r.json()
 
 
 def auth(key: str) -> dict[str, str]:

@@ -5,13 +5,12 @@ SQLite and PostgreSQL."""
 
 from __future__ import annotations
 
-import json
 import secrets
 from typing import Any
 
 import pytest
 import sqlalchemy as sa
-from svc_helpers import ROOT, auth
+from svc_helpers import SHORT_SPEC, TINY_CSV, auth, problem
 
 from service.db import Database
 from service.jobs.models import Job
@@ -20,15 +19,8 @@ from service.studies.models import StudyRevision
 from service.tenants.service import create_api_key
 from solver.effects import catalog
 
-SHORT = json.loads((ROOT / "examples" / "paper_b1.json").read_text())
-SHORT["solver"].update(t_end_us=200, mesh_scale=2)
-CSV = "time_s,bfd [mm]\n" + "\n".join(f"{k * 1e-6:e},{k * 0.1:e}" for k in range(50)) + "\n"
-
-
-def problem(r: Any, status: int) -> dict[str, Any]:
-    assert r.status_code == status, r.text
-    assert r.headers["content-type"].startswith("application/problem+json")
-    return r.json()
+SHORT = SHORT_SPEC
+CSV = TINY_CSV
 
 
 def counts(db: Database) -> tuple[int, int]:
