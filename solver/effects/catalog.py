@@ -37,10 +37,10 @@ _REGISTRY_CATALOG = getattr(sys.modules[__package__], "catalog", None)
 
 class _CatalogModule(types.ModuleType):
     def __call__(self) -> dict[str, Effect]:
-        return _REGISTRY_CATALOG()
+        return _REGISTRY_CATALOG()  # type: ignore[misc]
 
     def cache_clear(self) -> None:
-        _REGISTRY_CATALOG.cache_clear()
+        _REGISTRY_CATALOG.cache_clear()  # type: ignore[union-attr]
 
 
 if callable(_REGISTRY_CATALOG) and not isinstance(_REGISTRY_CATALOG, types.ModuleType):

@@ -83,7 +83,9 @@ def _changes_model(spec: JobSpec, name: str, params: dict[str, float]) -> bool:
         "obliquity_deg": expanded["projectile"]["obliquity_deg"],
     }
     a, b = build_shot(expanded, shot), build_shot(expanded, shot)
-    catalog()[name].apply(b, params)
+    apply = catalog()[name].apply
+    assert apply is not None
+    apply(b, params)
     for attr, value in vars(a).items():
         other = getattr(b, attr)
         if isinstance(value, np.ndarray) and not np.array_equal(value, other):

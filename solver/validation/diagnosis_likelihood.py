@@ -132,9 +132,19 @@ def decimation_step(cfc: float | None, dt_s: float) -> int:
 
 
 def channel_error_model(
-    name: str, n: int, dt_s: float, sigma: float, cfc: float | None, delta: np.ndarray | None
+    name: str,
+    n: int,
+    dt_s: float,
+    sigma: float,
+    cfc: float | None,
+    delta: np.ndarray | None,
+    extra_delta: np.ndarray | None = None,
 ) -> ChannelErrorModel:
-    """Build Sigma (module docstring) for one channel and factor it."""
+    """Build Sigma (module docstring) for one channel and factor it.
+
+    ``extra_delta``: a second mesh difference (an effect's own at its fitted point) whose
+    covariance is added to the first's.
+    """
     sigma = float(sigma)
     step = decimation_step(cfc, dt_s)
     n_dec = (n + step - 1) // step
@@ -151,6 +161,9 @@ def channel_error_model(
         delta = np.asarray(delta, dtype=float)
         mesh_rms = float(np.sqrt(np.mean(np.square(delta))))
         cov += MESH_INFLATION**2 * mesh_covariance(delta[::step][:n_dec])
+        if extra_delta is not None:
+            extra = np.asarray(extra_delta, dtype=float)[::step][:n_dec]
+            cov += MESH_INFLATION**2 * mesh_covariance(extra)
         if floor <= 0.0:
             floor = 1e-6 * mesh_rms**2
     if floor <= 0.0:

@@ -15,8 +15,9 @@
 - ``unexplained`` [A]: the channels whose whitened residual after the recommended model (the
   best effect when significant, else the model as given) still has ``chi2/n`` above
   ``UNEXPLAINED_CHI2``; its signature per channel: that ratio, residual RMS and mean, the
-  residual's dominant frequency and the share of its energy there, and the failing windows
-  of ``localize`` (against noise and mesh error together).
+  dominant frequency of the residual the model at half the element size leaves (residual plus
+  mesh difference) and the share of its energy near it, and the failing windows of
+  ``localize`` (against noise and mesh error together).
 """
 
 from __future__ import annotations
@@ -171,7 +172,9 @@ def own_mesh_delta(state, name: str) -> dict[str, np.ndarray] | None:
         m = state.measurement_fits[name]
         fine = state.full[BASELINE_FINE]
         hist = Histories(fine.t0_s, fine.dt_s, {k: v.copy() for k, v in fine.channels.items()})
-        catalog()[name].transform(hist, m["params"])
+        transform = catalog()[name].transform
+        assert transform is not None
+        transform(hist, m["params"])
         curves = {c: prepare_channel(hist, state._measurement[c]).model for c in state.channels}
         return {c: curves[c] - m["curves"][c] for c in state.channels}
     return None
@@ -197,8 +200,9 @@ def _whitened_mesh(state, name: str) -> tuple[np.ndarray | None, str]:
 def _signature(state, measurement, curves, deltas=None) -> dict[str, Any]:
     """Residual signature of the channels still beyond noise and mesh error (module doc).
 
-    ``deltas``: the chosen effect's own mesh difference, which then replaces the baseline's in
-    the error model of this check.
+    ``deltas``: the chosen effect's own mesh difference, which is added to the baseline's in
+    the error model of this check (the fitted parameter itself carries the mesh's bias, so
+    the baseline's mesh error still describes what remains).
     """
     from .diagnosis_likelihood import channel_error_model
 
@@ -207,16 +211,23 @@ def _signature(state, measurement, curves, deltas=None) -> dict[str, Any]:
         p = prepare_channel(state.full["baseline"], measurement[c])
         em = state._errors[c]
         if deltas is not None:
-            em = channel_error_model(c, p.grid.n, p.grid.dt_s, p.sigma, p.cfc, deltas[c])
+            em = channel_error_model(
+                c, p.grid.n, p.grid.dt_s, p.sigma, p.cfc, em.delta, extra_delta=deltas[c]
+            )
         w = em.whiten(curves[c] - state._test[c])
         ratio = float(np.sum(w**2) / em.n)
         if ratio <= UNEXPLAINED_CHI2:
             continue
         r = curves[c] - state._test[c]
-        spec = np.abs(np.fft.rfft(r - r.mean())) ** 2
-        freq = np.fft.rfftfreq(r.size, p.grid.dt_s)
+        # its spectrum is that of the residual the model at half the element size leaves
+        # (r + delta: what the mesh error does not account for), zero-padded eightfold (a 1.6 ms
+        # record has 0.6 kHz bins)
+        r_fine = r + em.delta if em.delta is not None else r
+        m = 8 * r.size
+        spec = np.abs(np.fft.rfft(r_fine - r_fine.mean(), m)) ** 2
+        freq = np.fft.rfftfreq(m, p.grid.dt_s)
         i = int(np.argmax(spec[1:]) + 1) if spec.size > 1 else 0
-        band = (freq > 0.8 * freq[i]) & (freq < 1.2 * freq[i])
+        band = (freq > 0.7 * freq[i]) & (freq < 1.3 * freq[i])
         sigma_total = float(np.hypot(em.sigma, em.mesh_rms))
         out[c] = {
             "chi2_per_sample": ratio,
@@ -272,6 +283,7 @@ def build_report(state, measurement) -> dict[str, Any]:
         if name in state.fits:
             f: FitState = state.fits[name]
             key = f.center_key
+            assert f.center is not None and key is not None
             item, h = _entry(state, name, to_params(known[name], f.center), state.curves[key],
                              state.full[key], f.center, f.jac, f.chi2, True, t_us, n_total,
                              chi2_base)  # fmt: skip
@@ -287,6 +299,17 @@ def build_report(state, measurement) -> dict[str, Any]:
                             "error_reduction_pct": {}, "delta_bic": None, "windows": [],
                             "fitted": False, "note": "no signal in this set-up (its probe "
                             "changes nothing; e.g. compaction needs earlier hits)"})  # fmt: skip
+            continue
+        elif "line_best" in scr:
+            k = len(known[name].params)
+            lb = scr["line_best"]
+            ranking.append({"effect": name, "kind": known[name].kind, "params": lb["params"],
+                            "param_intervals": None, "plausible": False,
+                            "error_reduction_pct": {},
+                            "delta_bic": float(lb["chi2"] - chi2_base + k * np.log(n_total)),
+                            "windows": [], "fitted": False,
+                            "note": "searched along its probe line only (the best solved point "
+                            "there); others fitted better"})  # fmt: skip
             continue
         else:
             k = len(known[name].params)
@@ -316,6 +339,7 @@ def build_report(state, measurement) -> dict[str, Any]:
     tie = None
     separate = None
     if significant:
+        assert best is not None
         close = [e["effect"] for e in plausible_fits
                  if e["delta_bic"] < -BIC_SIGNIFICANT
                  and e["delta_bic"] - best["delta_bic"] < BIC_TIE]  # fmt: skip
@@ -323,12 +347,13 @@ def build_report(state, measurement) -> dict[str, Any]:
             tie = close
             separate = _separate_with(state, close, hists)
     if significant:
+        assert best is not None
         chosen = (state.curves[state.fits[best["effect"]].center_key]
                   if best["effect"] in state.fits
                   else state.measurement_fits[best["effect"]]["curves"])  # fmt: skip
     else:
         chosen = state.curves["baseline"]
-    own = own_mesh_delta(state, best["effect"]) if significant else None
+    own = own_mesh_delta(state, best["effect"]) if significant and best is not None else None
     signature = _signature(state, measurement, chosen, own)
     unexplained = {"channels": sorted(signature), "signature": signature} if signature else None
     verdict = _verdict(significant, best, tie, unexplained)

@@ -34,7 +34,9 @@ from .diagnosis_fit import (
     update_radius,
 )
 from .diagnosis_likelihood import BIC_TIE
-from .diagnosis_state import BASELINE, DiagnosisState, _request, effect_key
+from .diagnosis_state import BASELINE, MAX_FITS, DiagnosisState, _request, effect_key
+
+LINE_CANDIDATES = 5  # physical candidates searched along their line (best by the screen) [A]
 
 
 def whitened_of(state: DiagnosisState, curves: dict[str, np.ndarray]) -> np.ndarray:
@@ -50,6 +52,7 @@ def measurement_curves(
     """A measurement-chain effect on the baseline's channels (no solve)."""
     base = state.full[BASELINE]
     hist = Histories(base.t0_s, base.dt_s, {k: v.copy() for k, v in base.channels.items()})
+    assert effect.transform is not None
     effect.transform(hist, params)
     return {c: prepare_channel(hist, measurement[c]).model for c in state.channels}, hist
 
@@ -87,7 +90,7 @@ def start_fits(state: DiagnosisState, measurement: ChannelSet) -> None:
         if known[n].kind == "physical" and state.screen[n]["reduction"] > 0.0
     ]
     physical.sort(key=lambda n: -state.screen[n]["reduction"])
-    for name in physical[: state.max_fits]:
+    for name in physical[: LINE_CANDIDATES + state.max_fits - MAX_FITS]:
         effect = known[name]
         fit = FitState(name=name)
         fit.center, fit.center_key = off_u(effect), BASELINE
@@ -127,7 +130,20 @@ def line_round(state: DiagnosisState) -> None:
         fit.solves += len(fit.line)
         fit.history.append({"line": dict(zip(fractions, chi2s, strict=True))})
         fit.trial = line_point(effect, parabola_min(fractions, chi2s))
-        _request_trial(state, effect, fit)
+        fit.predicted = min(chi2s)
+    # only the best max_fits (by their line's best solved chi2) go on to the fit rounds; the
+    # others are reported from their line's best point (a solved point, not fitted)
+    ranked = sorted(state.fits.values(), key=lambda f: f.predicted)
+    for fit in ranked[state.max_fits :]:
+        effect = known[fit.name]
+        best = min(fit.evaluated, key=lambda e: e[1])
+        state.screen[fit.name]["line_best"] = {
+            "params": to_params(effect, np.asarray(best[0])),
+            "chi2": best[1],
+        }
+        del state.fits[fit.name]
+    for fit in ranked[: state.max_fits]:
+        _request_trial(state, known[fit.name], fit)
 
 
 def _trial_keys(effect: Effect, u: np.ndarray) -> list[str]:
@@ -135,6 +151,7 @@ def _trial_keys(effect: Effect, u: np.ndarray) -> list[str]:
 
 
 def _request_trial(state: DiagnosisState, effect: Effect, fit: FitState) -> None:
+    assert fit.trial is not None
     for key in _trial_keys(effect, fit.trial):
         _request(state, key)
 
@@ -181,6 +198,7 @@ def fit_round(state: DiagnosisState) -> None:
             fit.history.append({"stopped": "far behind the leading candidate"})
             continue
         effect = known[fit.name]
+        assert fit.center is not None and fit.w is not None and fit.trial is not None
         if fit.jac is None:  # still at off without a Jacobian: shorten the screen's step
             trial = fit.center + 0.25 * (fit.trial - fit.center)
             fit.predicted = 0.0
@@ -203,6 +221,7 @@ def fine_key(key: str) -> str:
 def _leaders(state: DiagnosisState) -> list[str]:
     """The best fitted physical candidate and those within the tie margin of it (at most 2)."""
     known = catalog()
+    assert state._errors is not None
     n_total = sum(e.n for e in state._errors.values())
 
     def score(f: FitState) -> float:
@@ -221,4 +240,6 @@ def request_mesh_checks(state: DiagnosisState) -> None:
         return
     state.stage = "mesh_check"
     for name in _leaders(state):
-        _request(state, fine_key(state.fits[name].center_key))
+        key = state.fits[name].center_key
+        if key is not None:
+            _request(state, fine_key(key))

@@ -91,11 +91,6 @@ def _request(state: DiagnosisState, key: str) -> None:
         state.requests.append(SolveRequest(key, _spec_for(state, key)))
 
 
-def _request(state: DiagnosisState, key: str) -> None:
-    if key not in state.curves and all(r.key != key for r in state.requests):
-        state.requests.append(SolveRequest(key, _spec_for(state, key)))
-
-
 def _arrays(d: dict[str, Any]) -> dict[str, Any]:
     return {k: np.asarray(v, dtype=float) for k, v in d.items()}
 

@@ -30,7 +30,7 @@ HIDDEN: dict[str, dict[str, float]] = {
     "cavity_gaps": {"gas_fraction": 0.3},
     "tissue_viscoelasticity": {"g1_mpa": 4.0, "tau1_us": 200.0},
     "strain_rate_hardening": {"increase_at_1000_per_s": 0.8, "exponent_p": 4.0},
-    "curvature_mismatch": {"chest_radius_mm": 300.0},
+    "curvature_mismatch": {"chest_radius_mm": 350.0},
     "edge_support": {"stiffness_mn_m2": 400.0, "damping_ratio": 0.2},
     "trauma_pad": {"thickness_mm": 4.0, "modulus_mpa": 1.5},
     "sensor_interface": {"gain": 0.8, "lag_us": 15.0},

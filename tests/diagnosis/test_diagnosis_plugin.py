@@ -29,8 +29,12 @@ def _pip(*args: str) -> None:
 
 @pytest.fixture(scope="module")
 def plugin_installed():
-    # no build isolation and no dependencies: the test needs no network
-    _pip("install", "--no-deps", "--no-build-isolation", "-e", str(PLUGIN))
+    # no dependencies, and no build isolation when setuptools and wheel are installed (then
+    # the test needs no network)
+    try:
+        _pip("install", "--no-deps", "--no-build-isolation", "-e", str(PLUGIN))
+    except subprocess.CalledProcessError:
+        _pip("install", "--no-deps", "-e", str(PLUGIN))
     site.addsitedir(sysconfig.get_paths()["purelib"])  # this process reads the new .pth
     importlib.invalidate_caches()
     catalog.cache_clear()

@@ -29,9 +29,7 @@ DIC_SCALE = Effect(
     name="dic_scale",
     summary="Scale (calibration) error of the DIC back-face deformation",
     mechanism="A mis-scaled stereo calibration scales every measured back-face displacement.",
-    params=(
-        EffectParam("scale", "1", 1.0, 0.85, 1.15, "[A] calibration scale error up to 15 %"),
-    ),
+    params=(EffectParam("scale", "1", 1.0, 0.85, 1.15, "[A] calibration scale error up to 15 %"),),
     channels=("bfd",),
     version=__version__,
     kind="measurement",
