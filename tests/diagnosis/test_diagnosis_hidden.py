@@ -29,12 +29,16 @@ from diagnosis_cases import (
 )
 
 from solver.effects import catalog
+from solver.effects.catalog import BUILTIN_EFFECTS
 from solver.validation.diagnose import diagnose
 from solver.validation.diagnosis_fit import to_u
 from solver.validation.diagnosis_synthetic import synthetic_measurement
 
 pytestmark = pytest.mark.slow
 FIGURES: dict[str, dict] = {}
+# the protocol is on the built-in catalog: an effect plugin installed meanwhile (the plugin
+# test installs one into the shared environment) does not change the candidates
+CANDIDATES = [e.name for e in BUILTIN_EFFECTS]
 # a known limit, measured: the coarse mesh (1.0) responds to the curvature-mismatch gap profile
 # about 2.4 times more weakly (in 1/R_chest - 1/R_insert) than the fine one (0.5), so the fit
 # lands on a smaller chest radius than the hidden one, outside its interval (the effect still
@@ -79,7 +83,7 @@ def hidden_inside(effect, item) -> bool:
 @pytest.mark.parametrize("name", sorted(HIDDEN))
 def test_hidden_effect_is_found_fitted_and_closes_the_error(name):
     measurement = hidden_measurement(name, NOISE_SEED[name])
-    report = diagnose(paper_spec(), measurement, solve=solve)
+    report = diagnose(paper_spec(), measurement, candidates=CANDIDATES, solve=solve)
     assert report["significant"], report["verdict"]
     top = report["ranking"][0]["effect"]
     assert top == name or (report["tie"] and name in report["tie"]), report["verdict"]
@@ -110,7 +114,7 @@ def test_hidden_effect_is_found_fitted_and_closes_the_error(name):
 
 def test_null_case_recommends_nothing():
     measurement = hidden_measurement(None, 7)
-    report = diagnose(paper_spec(), measurement, solve=solve)
+    report = diagnose(paper_spec(), measurement, candidates=CANDIDATES, solve=solve)
     best = min(e["delta_bic"] for e in report["ranking"] if e["delta_bic"] is not None)
     FIGURES["null"] = {"best_delta_bic": best, "verdict": report["verdict"]}
     assert not report["significant"], report["verdict"]
@@ -125,7 +129,7 @@ def test_out_of_catalog_ringing_is_unexplained():
     # 20 % of the BFD range at 1.2 kHz from 150 us, decaying over 500 us
     distortion = {"bfd": ringing(t, 0.2 * span, 1200.0, 150e-6, 500e-6)}
     measurement = hidden_measurement(None, 11, distortion=distortion)
-    report = diagnose(paper_spec(), measurement, solve=solve)
+    report = diagnose(paper_spec(), measurement, candidates=CANDIDATES, solve=solve)
     FIGURES["out_of_catalog"] = {"verdict": report["verdict"], "unexplained": report["unexplained"]}
     assert report["unexplained"] is not None, report["verdict"]
     assert "bfd" in report["unexplained"]["channels"]
