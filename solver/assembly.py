@@ -34,7 +34,6 @@ from .tissue_mesh import (
 )
 
 PLATE_SEGMENT_M = 2.5e-3  # laminate segment length at mesh_scale 1 [A]
-CONTACT_PENALTY_SCALE = 0.5  # s in k = s M A / l (LS-DYNA SLSFAC-like) [A]
 CONTACT_DAMPING_RATIO = 0.1  # closing-only dashpot, fraction of critical [A]
 HOURGLASS_COEFFICIENT = 0.1  # Flanagan-Belytschko stiffness coefficient (LS-DYNA QH) [L]
 
@@ -115,6 +114,7 @@ def build_projectile(expanded: dict[str, Any], velocity_m_s: float, obliquity_de
         conoid_half_angle_deg=cer["conoid_half_angle_deg"],
         crack_speed=cer["crack_speed_m_s"],
         residual_length_fraction=pp["residual_length_fraction"],
+        momentum_flux_factor=pp["momentum_flux_factor"],
     )
     v_n = normal_velocity(velocity_m_s, obliquity_deg)
     return init_penetration_state(params, mass, v_n), params, mass
@@ -209,7 +209,15 @@ def build_tissue(site: dict[str, Any], expanded: dict[str, Any], mesh_scale: flo
     return geom, x0, conn, names, table, mat, elem_tissue, mass, fix
 
 
-def contact_arrays(x0, conn, mat, table, mass, gap_extra_m: float):
+def contact_arrays(x0, conn, mat, table, mass, gap_extra_m: float, penalty_scale: float):
+    """Contact arrays of the body's surface nodes: ids, penalty stiffness, dashpot, gap, step.
+
+    Penalty ``k = s M A / l`` (``kernels.contact``): ``s`` = ``penalty_scale`` (the spec's
+    ``solver.contact_penalty_scale``), M the surface element's wave modulus K + 4G/3, A the
+    node's tributary area (per radian), l the surface element's depth. The surface node's
+    contact step ``2 sqrt(m/k)`` then scales as ``1/sqrt(s)``: with ``m = rho A l / 2`` it is
+    ``2 l / (c sqrt(2 s))``, the element's own ``l/c`` at s = 2 [A].
+    """
     surf = surface_nodes(x0)
     r = x0[surf, 0]
     edges = np.concatenate([[0.0], 0.5 * (r[1:] + r[:-1]), [r[-1]]])
@@ -227,7 +235,7 @@ def contact_arrays(x0, conn, mat, table, mass, gap_extra_m: float):
         e = min(np.searchsorted(cen[top, 0], rk), len(top) - 1)
         node_mod[k] = modulus[e]
         node_depth[k] = depth[e]
-    kc = CONTACT_PENALTY_SCALE * node_mod * area / node_depth
+    kc = penalty_scale * node_mod * area / node_depth
     cc = 2.0 * CONTACT_DAMPING_RATIO * np.sqrt(kc * mass[surf])
     gap0 = np.full(len(surf), gap_extra_m)
     return (

@@ -77,7 +77,9 @@ def build_shot(
         geom, tx0, conn, names, table, mat, elem_tissue, tmass, tfix = build_tissue(
             site, expanded, scale
         )
-        surf, kc, cc, gap0, dt_c = contact_arrays(tx0, conn, mat, table, tmass, 0.0)
+        surf, kc, cc, gap0, dt_c = contact_arrays(
+            tx0, conn, mat, table, tmass, 0.0, solver["contact_penalty_scale"]
+        )
         probes += (
             thorax_probes(geom, tx0, conn, offset_xy_m) if setup == "thorax" else block_probes(tx0)
         )
@@ -350,14 +352,20 @@ def simulate(
         model = build_shot(expanded, shot, centre)
         carry = prepare_shot(model, memory, centre, expanded)
         apply_physical_effects(model, effects)
-        raw = run_shot(
-            model,
-            expanded["solver"],
-            progress=progress,
-            cancelled=cancelled,
-            progress_span=(k / n, (k + 1) / n),
-            stage_prefix=f"shot {k + 1}/{n}: " if sequence else "",
-        )
+        try:
+            raw = run_shot(
+                model,
+                expanded["solver"],
+                progress=progress,
+                cancelled=cancelled,
+                progress_span=(k / n, (k + 1) / n),
+                stage_prefix=f"shot {k + 1}/{n}: " if sequence else "",
+            )
+        except SolverError as err:
+            if not sequence:
+                raise
+            # a sequence's failure names the shot it happened in
+            raise SolverError(err.reason, f"shot {k + 1}/{n}: {err.detail}", t_us=err.t_us) from err
         hist = shot_histories(model, raw, out_dt)
         apply_measurement_effects(hist, effects)
         for channel, values in hist.channels.items():

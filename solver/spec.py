@@ -138,6 +138,11 @@ class SolverSettings(_Strict):
     q2: Annotated[float, Field(ge=0, le=5)] = 0.06
     tssfac: Annotated[float, Field(ge=0.1, le=1)] = 0.9
     mesh_scale: Annotated[float, Field(ge=0.25, le=4)] = 1.0
+    # penalty scale s of the body contact, k = s M A / l (assembly.contact_arrays; LS-DYNA's
+    # SLSFAC plays this part). An extension of SPEC.md. 0.5 is the baseline's value [A]; at
+    # s = 2 the contact step 2 sqrt(m/k) equals the surface element's own l/c; above 4 the
+    # contact's ledger drifts (docs/SOLVER.md, "Known limits", has what s moves)
+    contact_penalty_scale: Annotated[float, Field(ge=0.05, le=4)] = 0.5
 
 
 class JobSpec(_Strict):

@@ -9,7 +9,8 @@ files with a ``calibrated`` record (stage, target, range, value, result, method,
 
 Stages (each fixes what the next one sees):
 
-1. ``armour``: projectile, strike face and laminate (Y_p, residual rod fraction, conoid angle,
+1. ``armour``: projectile, strike face and laminate (Y_p, residual rod fraction, the rod
+   interface's momentum flux factor c_f, conoid angle,
    crack speed, draw-in flow stress, bending factor, G12, E1 = E2, G13, failure strain) against
    the insert-alone BFD: peak 45 mm, time to peak 1100 us (test). BFD reading: we calibrate to
    the mean-normalised one, at its low end (45 of 45-55 mm). The range-normalised reading
@@ -20,7 +21,14 @@ Stages (each fixes what the next one sees):
    larger reading. The free-standing case is solved at mesh_scale 1 and 0.5 and both must
    meet the targets (``FINE_MESH``): the peak sits on a plateau, and an optimum found on one
    mesh only moved its time to peak 1059 -> 665 us on the finer one. The search starts from
-   the stored values (``x0``). Constraints (penalties): the effective membrane
+   the stored values (``x0``). The free-standing runs go to 3 ms and the peak must be the
+   maximum there with the BFD falling by 5 % within 500 us after it (``free_standing_peak``):
+   with the draw-in flow stress at its 5 MPa bound the BFD still rises at 3 ms, its hinge
+   crossing the insert at about sqrt(T / m_areal) = 37 m/s, and a wiggle on that plateau was
+   the 2026-12-13 "peak". The final population's candidates, best first, must keep the
+   paper's thorax mesh-converged (BFD peak and maximum compression within 2 % between mesh 1
+   and 0.5, ``thorax_converges``); when none of the first ``ARMOUR_TRIES`` does, ``--write``
+   writes nothing. Constraints (penalties): the effective membrane
    modulus stays in its 0.5-5 GPa range (PHYSICS.md 6), and the draw-in flow stress stays below
    the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from draw-in slip and not from
    broken plies (the free-standing-only finding of 2026-12-13: a failure-driven optimum gave a
@@ -50,6 +58,7 @@ import math
 import sys
 from datetime import date
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -84,11 +93,21 @@ FILLING_G_SEARCH = (1.0e4, 1.78e5)  # the smooth branch of indentation(G), insid
 THICK_BACKING_MM = 16.0
 FINE_MESH = 0.5  # the validation tests' "truth" mesh
 ARMOUR_POP = 15
+# the free-standing search runs past the spec's 1600 us, so that a plateau still rising at the
+# window's end is not taken for a peak: the peak must be the maximum over 3 ms and the BFD
+# must fall by PEAK_DROP of it within PEAK_DROP_US after it (the test's insert springs back)
+FREE_T_END_US = 3000.0
+PEAK_DROP = 0.05
+PEAK_DROP_US = 500.0
+ARMOUR_TRIES = 24  # armour candidates tried against the thorax's mesh convergence, best first
+CONVERGENCE_PCT = 2.0  # tests/verification/test_convergence.py: mesh 1 against 0.5
 TRIES = 4  # tissue candidates tried against the trends, best misfit first
 
 # (preset kind, preset name, path to the entry, log-scale search); ties copy the value
 ARMOUR = {
     "flow_stress_pa": ("projectiles", "type53_api", "parameters.flow_stress_pa", True),
+    "momentum_flux_factor": (
+        "projectiles", "type53_api", "parameters.momentum_flux_factor", False),
     "residual_length_fraction": (
         "projectiles", "type53_api", "parameters.residual_length_fraction", True),
     "conoid_half_angle_deg": ("materials", "sic", "parameters.conoid_half_angle_deg", False),
@@ -211,36 +230,78 @@ def to_unit(names: list[str], values: dict[str, float]) -> np.ndarray:
     return np.array(z)
 
 
-def calibrate_armour(maxiter: int, start: dict[str, float]) -> dict[str, float]:
-    """Free-standing BFD at both meshes (1.0 and ``FINE_MESH``): the peak and its time must
-    hold on the finer mesh too, so the optimum is not a feature of one discretisation (a
-    plateau's time to peak moved 1059 -> 665 us between the meshes at the 2026-12-13 optimum).
-    The search starts from ``start`` (the stored values or an earlier stage's result)."""
-    names = list(ARMOUR)
+def free_standing_peak(v: dict[str, float], mesh_scale: float = 1.0) -> dict[str, float]:
+    """Free-standing BFD over ``FREE_T_END_US``: peak (mm), its time (us) and the fraction by
+    which the BFD falls within ``PEAK_DROP_US`` after it (0 for a peak at the window's end)."""
+    r = run("free_standing", v, solver={"mesh_scale": mesh_scale, "t_end_us": FREE_T_END_US})
+    h = r.histories[0]
+    b = h.channels["bfd"] * 1e3
+    t = h.t_s * 1e6
+    i = int(np.argmax(b))
+    j = int(np.searchsorted(t, t[i] + PEAK_DROP_US))
+    drop = float(1.0 - b[i:j].min() / b[i]) if j < len(b) and b[i] > 0 else 0.0
+    return {"peak_mm": float(b[i]), "time_to_peak_us": float(t[i]), "drop": drop}
 
-    def misfit(s: dict) -> float:
-        return ((s["peak_mm"] - BFD_TARGET_MM) / 3.0) ** 2 + (
-            (s["time_to_peak_us"] - BFD_TIME_US) / 100.0
-        ) ** 2
 
-    def objective(z) -> float:
-        v = from_unit(names, z)
-        pen = armour_penalty(v)
+def armour_misfit(s: dict[str, float]) -> float:
+    """Peak and time against the targets (3 mm, 100 us scales) and the spring-back."""
+    return (
+        ((s["peak_mm"] - BFD_TARGET_MM) / 3.0) ** 2
+        + ((s["time_to_peak_us"] - BFD_TIME_US) / 100.0) ** 2
+        + (max(0.0, PEAK_DROP - s["drop"]) / 0.01) ** 2
+    )
+
+
+class ArmourObjective:
+    """Stage 1's objective on the unit cube (a class, so that DE's worker processes can take
+    it): penalties plus the misfit on mesh 1, and on ``FINE_MESH`` when mesh 1 is near."""
+
+    def __init__(self, names: list[str]) -> None:
+        self.names = names
+
+    def __call__(self, z) -> float:
+        v = from_unit(self.names, z)
         try:
-            total = pen + misfit(run("free_standing", v).summary["bfd"])
+            total = armour_penalty(v) + armour_misfit(free_standing_peak(v))
             if total > 25.0:  # far off already: skip the finer mesh
                 return total + 25.0
-            fine = run("free_standing", v, solver={"mesh_scale": FINE_MESH}).summary["bfd"]
+            return total + armour_misfit(free_standing_peak(v, FINE_MESH))
         except Exception:  # a blown-up trial is a bad trial, not a crash
             return 1e3
-        return total + misfit(fine)
 
+
+def calibrate_armour(maxiter: int, start: dict[str, float], workers: int = 1):
+    """Free-standing BFD at both meshes (1.0 and ``FINE_MESH``), over 3 ms with spring-back
+    (``free_standing_peak``): the peak and its time must hold on the finer mesh too (a
+    plateau's time to peak moved 1059 -> 665 us between the meshes at the 2026-12-13
+    optimum, which was a wiggle on a BFD still rising at 3 ms). Starts from ``start``.
+    Returns the final population's candidates, best first, with their misfits."""
+    names = list(ARMOUR)
     res = differential_evolution(
-        objective, [(0.0, 1.0)] * len(names), seed=SEED, maxiter=maxiter, popsize=ARMOUR_POP,
-        tol=1e-6, polish=False, init="sobol", x0=to_unit(names, start),
+        ArmourObjective(names), [(0.0, 1.0)] * len(names), seed=SEED, maxiter=maxiter,
+        popsize=ARMOUR_POP, tol=1e-6, polish=False, init="sobol", x0=to_unit(names, start),
+        workers=workers, updating="deferred" if workers > 1 else "immediate",
     )  # fmt: skip
     _log("armour objective", {"misfit": float(res.fun), "evaluations": int(res.nfev)})
-    return from_unit(names, res.x)
+    order = np.argsort(res.population_energies)
+    return [(from_unit(names, res.population[i]), float(res.population_energies[i])) for i in order]
+
+
+def thorax_converges(values: dict[str, float]) -> dict[str, Any]:
+    """The paper's thorax at mesh 1 and ``FINE_MESH``: BFD peak and maximum compression must
+    agree within ``CONVERGENCE_PCT`` (the verification test's criterion) and both must run."""
+    try:
+        a, b = (run("thorax", values, solver={"mesh_scale": m}).summary for m in (1.0, FINE_MESH))
+    except Exception as exc:
+        return {"ok": False, "error": str(exc)}
+    out: dict[str, Any] = {}
+    for key, get in (
+        ("bfd_pct", lambda s: s["bfd"]["peak_mm"]),
+        ("compression_pct", lambda s: s["vc_local"]["max_compression_mm"]),
+    ):
+        out[key] = 100.0 * (get(a) - get(b)) / get(b)
+    out["ok"] = all(abs(out[k]) < CONVERGENCE_PCT for k in ("bfd_pct", "compression_pct"))
+    return out
 
 
 def calibrate_filling(base: dict[str, float]) -> dict[str, float]:
@@ -415,6 +476,7 @@ def main() -> None:
     ap.add_argument("--maxiter", type=int, default=60, help="armour generations")
     ap.add_argument("--tissue-maxiter", type=int, default=5, help="tissue generations")
     ap.add_argument("--write", action="store_true", help="write the values into the preset files")
+    ap.add_argument("--workers", type=int, default=1, help="processes for the armour search")
     ap.add_argument(
         "--resume", metavar="STAGES.json", help="values of earlier stages: {stage: {name: value}}"
     )
@@ -425,8 +487,20 @@ def main() -> None:
         for stage, found in json.loads(Path(args.resume).read_text()).items():
             values.update(found)
             stage_of.update(dict.fromkeys(found, stage))
+    blocked = ""
     if args.stage in ("all", "armour"):
-        found = calibrate_armour(args.maxiter, {n: values[n] for n in ARMOUR})
+        candidates = calibrate_armour(args.maxiter, {n: values[n] for n in ARMOUR}, args.workers)
+        # the thorax's mesh convergence is a constraint: the best candidate that keeps it
+        found = candidates[0][0]
+        blocked = "no armour candidate keeps the thorax's mesh convergence"
+        for k, (cand, misfit) in enumerate(candidates[:ARMOUR_TRIES]):
+            if misfit > 1.0:
+                break
+            conv = thorax_converges({**values, **cand})
+            _log(f"armour candidate {k}", {**cand, "misfit": misfit, "thorax": conv})
+            if conv["ok"]:
+                found, blocked = cand, ""
+                break
         values.update(found)
         stage_of.update(dict.fromkeys(found, "armour"))
         _log("armour", found)
@@ -450,7 +524,9 @@ def main() -> None:
     print(json.dumps({"values": values, "trends": trend_checks(values)}, indent=2, default=float))
     print(format_paper_table(rows), file=sys.stderr)
     print("membrane modulus E_m =", f"{membrane_modulus(values) / 1e9:.3g} GPa", file=sys.stderr)
-    if args.write and stage_of and not fine_mesh_ok(values):
+    if args.write and blocked:
+        print(f"not written: {blocked}", file=sys.stderr)
+    elif args.write and stage_of and not fine_mesh_ok(values):
         # the 2026-12-13 joint set did this: its impulse inverts the axis muscle element at
         # mesh_scale 0.5 (tests/verification/test_convergence.py), so it is reported, not written
         print("not written: the paper's thorax fails at mesh_scale 0.5 with these values",

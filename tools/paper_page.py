@@ -34,22 +34,29 @@ IMG = DOCS / "img"
 NOTES = """\
 ## Calibration status (issue 4)
 
-- The presets hold their provisional values. `tools/calibrate.py` (scipy differential evolution
-  and bounded Brent, seed 1, every value inside its preset range) now demands the free-standing
-  targets on both meshes (1.0 and 0.5). Its armour optimum (2026-12-14: rod flow stress 2.28 GPa,
-  conoid 60.0 deg, crack speed 2079 m/s, G12 0.53 GPa, E1 35.3 GPa, G13 51 MPa, bending factor
-  0.044) gives the free-standing BFD 45.6 mm at 1097 us (mesh 1) and 44.5 mm at 969 us
-  (mesh 0.5), both in band. It is not written into the presets, for two measured reasons:
-  (1) on the thorax its load craters the muscle at mesh 0.5 (the surface row under the
-  frictionless sloped back face slides outward and an axis element inverts; a Coulomb friction
-  of 0.4 on the contact removes the inversion, but then the thorax BFD is 18.3 mm at mesh 1
-  against 21.6 mm at 0.5, so the convergence test fails); (2) the free-standing peak time
-  1000-1300 us is reached only with G13 near its 50 MPa lower bound: with G13 = 300 MPa and the
-  bending factor 0.02 held, the best is 40.6 mm at 1371 us (misfit 20 in band half-widths),
-  and the thorax still craters at mesh 0.5 (compression 67 mm). The filling indentation is
-  erratic in G (70.3 mm at the Brent optimum, 79.4 mm at mesh 0.5: the block's axis node runs
-  away under push-only contact). The mechanisms that keep the thorax rows out of their bands
-  are in the issue-4 calibration report.
+- The presets hold their provisional values. `tools/calibrate.py armour` (scipy differential
+  evolution, seed 1, every value inside its preset range) now runs the free-standing case to
+  3 ms and asks for a real peak: the maximum over 3 ms, with the BFD falling by 5 % within
+  500 us after it. The stored presets fail that: their BFD still rises at 3 ms (41.0 mm at
+  1600 us, 45.8 mm at 3000 us), because with the draw-in flow stress at its 5 MPa bound the
+  deformation spreads as a plastic hinge at about sqrt(T / m_areal) = 37 m/s and peaks only when
+  it reaches the frame; the earlier "optimum" (45.6 mm at 1097 us) was a wiggle on that plateau.
+  A peak near 1.1 ms needs a hinge near 130 m/s (draw-in stress about 60 MPa), and then the
+  rod must deliver more momentum: the interface's momentum flux factor c_f (now a preset
+  parameter, 0.5-1, stored 0.5) hands the laminate 772 J instead of 346 J at 1.
+- Run of 2026-12-14 (25 generations, 6,656 evaluations, misfit 0.43): free-standing BFD
+  44.4 mm at 1145 us with spring-back, filling indentation 65.0 mm (in band with the stored
+  filling G), the four trends kept, 3 of 11 rows in band (c_f 0.80, draw-in 47 MPa, hardening
+  1.3 GPa). It is not written: the stage also asks the paper's thorax to converge (BFD peak and
+  maximum compression within 2 % between mesh 1 and 0.5), and no in-band candidate does
+  (-4.3 % / +4.1 %, -4.3 % / -5.4 %; the best one trips the energy guard on the fine thorax at
+  1.34 ms). A wider exploratory search (24 in-band armours, before the insert-edge fix of the
+  same day) gave thorax compression
+  differences of -9 to +20 % between the meshes at nearly the same free-standing response:
+  the thorax's near-axis response, not the armour, is what does not converge. The filling
+  indentation is not mesh-converged either (stored presets: 75.2 mm at mesh 1, 201.2 mm at
+  0.5; the block's axis node runs ahead of a 25 mm BFD and on into the block), so its band
+  is not yet a test of the armour.
 - BFD reading: the paper does not state the BFD peak. Its RMSE 0.427 mm and NRMSE 1.15 % give a
   normalising value of 37.1 mm, the peak if NRMSE was range-normalised; a mean-normalised NRMSE
   puts the peak at about 45-55 mm. The calibration aims at the mean-normalised reading's low end

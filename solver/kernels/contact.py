@@ -11,6 +11,18 @@ momentum is exactly conserved). No tension, no friction [A].
 The penalty stiffness follows LS-DYNA's segment rule k = s M A^2 / V with M = K + 4G/3 of
 the surface element and A its tributary area (LS-DYNA Theory Manual, contact penalty).
 An initial gap profile (standoff, curvature mismatch, trauma pad) enters through ``gap0``.
+
+The insert's edge: beyond the plate's last node there is no back face, and a free edge pressed
+into the body leaves the tissue just outside it standing proud of the face (1-2 mm with a
+stiff laminate). With a full-strength face up to the edge, a node sliding in under it met that
+whole overlap in one step, a potential step of 1/2 k g^2 that the run got for nothing (a fine-
+mesh thorax released 1.5 kJ at 1.3 ms, the fine compaction sequence 0.28 kJ). Across the last
+segment the penalty therefore fades, ``phi = 1 - w`` (w the position along the segment), so
+the potential ``1/2 phi k g^2`` is continuous there; its radial derivative adds
+``+1/2 k g^2 / dr`` to the node's radial force (the edge's corner pushing the tissue out) and
+the same with opposite sign to the segment's nodes, split by the weights, which is the exact
+gradient with respect to their radii [A: a smoothed segment end, in the spirit of LS-DYNA's
+segment-extension and penetration-release rules].
 """
 
 from __future__ import annotations
@@ -71,6 +83,7 @@ def contact_forces(
     """
     total = 0.0
     power = 0.0
+    n_seg_last = plate_x.shape[0] - 2
     for k in range(surface_nodes.shape[0]):
         j = surface_nodes[k]
         zp, seg, w = plate_back_face_z(plate_x, half_thickness, tissue_x[j, 0])
@@ -86,6 +99,12 @@ def contact_forces(
         if closing > 0.0:
             fn += damping[k] * closing
         fr = -fn * slope
+        if seg == n_seg_last and dr > 0.0:
+            # the insert's edge: the penalty fades to zero across the last segment,
+            # phi = 1 - w, so the potential 1/2 phi k g^2 is continuous there (module doc)
+            phi = 1.0 - w
+            fr = fr * phi + 0.5 * stiffness[k] * g * g / dr
+            fn *= phi
         tissue_f[j, 1] += fn
         tissue_f[j, 0] += fr
         plate_f[seg, 1] -= (1.0 - w) * fn

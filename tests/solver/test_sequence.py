@@ -65,3 +65,16 @@ def test_group_table_holds_every_shot(same_point):
 
 def test_single_shot_spec_has_no_sequence_fields(paper_result):
     assert "shots" not in paper_result.summary and "group" not in paper_result.summary
+
+
+def test_a_failing_shot_of_a_sequence_is_named(monkeypatch):
+    import solver.model as model
+
+    # a step budget no shot can keep: the first shot stops, and the error says which shot
+    spec = paper_spec(
+        solver={"t_end_us": 150, "mesh_scale": 2.0},
+        shots=[{"velocity_m_s": 872.1}, {"velocity_m_s": 872.1, "offset_x_mm": 60.0}],
+    )
+    monkeypatch.setattr(model, "STEP_BUDGET", 10)
+    with pytest.raises(model.SolverError, match=r"^step_budget: shot 1/2: more than 10 steps"):
+        simulate(parse_spec(spec))

@@ -69,6 +69,10 @@ BAD = [
     ),
     ({"projectile": {"velocity_m_s": 800}, "effects": [{"name": "no_such_effect"}]}, "effects[0]"),
     ({"projectile": {"velocity_m_s": 800}, "solver": {"mesh_scale": 0.1}}, "solver.mesh_scale"),
+    (
+        {"projectile": {"velocity_m_s": 800}, "solver": {"contact_penalty_scale": 8}},
+        "solver.contact_penalty_scale",
+    ),
     ({"projectile": {"velocity_m_s": 800}, "shots": []}, "shots"),
     (
         {"projectile": {"velocity_m_s": 800}, "shots": [{"velocity_m_s": 800, "offset_x_mm": 200}]},
