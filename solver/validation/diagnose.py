@@ -19,7 +19,9 @@ Measurement-chain candidates need no solves (their transform acts on the baselin
 A spec with ``shots[]`` is diagnosed on every shot at once: the measurement is one ChannelSet
 per shot and each solve answers with every shot's histories (``diagnosis_sequence``).
 Solves per diagnosis: 1 + 1 (mesh check) + one probe per physical candidate that changes the
-model + (1 + k) per fit round for the leading ``max_fits`` physical candidates.
+model + (1 + k) per fit round for the leading ``max_fits`` physical candidates + for the leader
+(and a tied second) up to 6 k likelihood-ratio region probes and one solve at half the element
+size at its fitted point (its own mesh difference and the parameters' mesh shift).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from .diagnosis_rounds import (
     fit_round,
     line_round,
     measurement_curves,
+    region_round,
     request_mesh_checks,
     screen,
     start_fits,
@@ -183,6 +186,8 @@ def advance_diagnosis(
         state.stage = "fit"
     elif state.stage == "fit":
         fit_round(state)
+    elif state.stage == "region":
+        region_round(state)
     if not state.requests:
         state.report = build_report(state, measurement)
         state.stage = "done"

@@ -32,6 +32,18 @@ Parameters are handled in normalised form ``u = (theta - min)/(max - min)`` in [
 - Identifiability: singular values of J (normalised parameters); when the smallest is below
   ``IDENTIFIABLE_RATIO`` of the largest, the parameters are not separately identifiable and the
   identifiable combination (the leading right singular vector) is reported with its interval.
+- Likelihood-ratio region [L: Venzon & Moolgavkar, Appl Stat 37 (1988) 87; Bates & Watts,
+  Nonlinear Regression Analysis (1988) 6.1]: the solver's response is not smooth at the
+  forward-difference scale (contact and failure events: a 0.017 mm change of the chest radius
+  moves ``sternum.accel`` by 5 % of its range), so a secant Jacobian can overstate what the
+  data fix (curvature_mismatch, measured: local chi2 curvature about 45 times the one over the
+  range). For the leading candidates the region ``chi2 <= chi2_min + Z_INTERVAL^2 s^2`` is
+  therefore measured by solves along each principal direction v_i of J (its right singular
+  vectors), at ``REGION_MULTIPLES`` of the linear half-width ``Z s / sv_i`` on both sides (cut
+  at the range); the region's extent on a line is the hull of its points inside (the farthest
+  inside, interpolated toward the next one out: rough chi2 makes the set non-convex). A
+  parameter's interval holds the bounding box of the ellipsoid with those measured
+  semi-axes (``region_bounds``), and never less than the linear interval.
 """
 
 from __future__ import annotations
@@ -51,6 +63,7 @@ MIN_STEP = 0.01
 MAX_TRIAL_ROUNDS = 5  # trial points after the first (each round: 1 + k solves)
 IDENTIFIABLE_RATIO = 0.2
 Z_INTERVAL = 3.0  # +-3 standard errors (99.7 % if Gaussian) [A]
+REGION_MULTIPLES = (1.0, 2.0, 4.0)  # region probes, in linear half-widths (module doc) [A]
 
 
 def _span(effect) -> tuple[np.ndarray, np.ndarray]:
@@ -201,6 +214,8 @@ class FitState:
     solves: int = 0
     history: list[dict[str, Any]] = field(default_factory=list)
     evaluated: list[tuple[list[float], float]] = field(default_factory=list)
+    # the likelihood-ratio region's probes (``region_probes``) about ``region["center"]``
+    region: dict[str, Any] | None = None
 
 
 def uncertainty(
@@ -211,6 +226,8 @@ def uncertainty(
     n: int,
     w_mesh: np.ndarray | None = None,
     evaluated: list[tuple[list[float], float]] | None = None,
+    region: dict[str, Any] | None = None,
+    shift_u: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """Parameter intervals (95 %) and identifiability from the whitened Jacobian.
 
@@ -221,7 +238,11 @@ def uncertainty(
     within ``Z_INTERVAL^2 s^2`` of the best chi2 lie inside the likelihood-ratio region, so the
     intervals are widened to hold them (where chi2 is bumpy the local Jacobian overstates
     what the data fix) [L: likelihood-ratio intervals, Venzon & Moolgavkar, Appl Stat 37
-    (1988) 87].
+    (1988) 87]. ``region``: the measured likelihood-ratio region (``region_probes`` solved:
+    its ``center``, ``vt`` and ``probes`` with their chi2); its bounding box, plus the same
+    systematic shift, widens the intervals and the identifiable combination's. ``shift_u``:
+    a second estimate of the systematic shift (``diagnosis_report.fine_gauss_newton_shift``);
+    the larger of the two is taken, per parameter and for the combination.
     """
     lo, hi = _span(effect)
     k = u.size
@@ -236,13 +257,28 @@ def uncertainty(
     var_u = np.where(np.isfinite(var_u), var_u, np.inf)
     half = Z_INTERVAL * np.sqrt(var_u)
     shift = np.zeros(k)
+    shifts = []
     if w_mesh is not None and k:
-        shift = np.linalg.lstsq(jac, -w_mesh, rcond=1e-10)[0]
-        half = half + np.abs(shift)
+        shifts.append(np.linalg.lstsq(jac, -w_mesh, rcond=1e-10)[0])
+    if shift_u is not None and k:
+        shifts.append(np.asarray(shift_u, dtype=float))
+    if shifts:
+        shift = np.max(np.abs(np.array(shifts)), axis=0)  # the larger estimate, per parameter
+        half = half + shift
     lo_u = np.maximum(0.0, u - half)
     hi_u = np.minimum(1.0, u + half)
+    threshold = chi2 + Z_INTERVAL**2 * s2
+    edges = None
+    r_center, r_vt = u, np.eye(k)
+    if region is not None and region.get("probes"):
+        r_center = np.asarray(region["center"], dtype=float)
+        r_vt = np.asarray(region["vt"], dtype=float)
+        edges = region_edges(region["probes"], r_vt.shape[0], region["chi2_center"], threshold)
+        r_lo, r_hi = region_bounds(r_center, r_vt, edges)
+        lo_u = np.maximum(0.0, np.minimum(lo_u, r_lo - np.abs(shift)))
+        hi_u = np.minimum(1.0, np.maximum(hi_u, r_hi + np.abs(shift)))
     for point, c2 in evaluated or []:
-        if c2 <= chi2 + Z_INTERVAL**2 * s2:
+        if c2 <= threshold:
             lo_u = np.minimum(lo_u, point)
             hi_u = np.maximum(hi_u, point)
     intervals = {}
@@ -255,14 +291,104 @@ def uncertainty(
     if k > 1 and ratio < IDENTIFIABLE_RATIO:
         v = vt[0] * np.sign(vt[0][np.argmax(np.abs(vt[0]))])
         value = float(v @ u)
-        half_c = Z_INTERVAL * np.sqrt(s2) / max(float(sv[0]), 1e-300) + float(np.abs(v @ shift))
+        sys_c = max((float(np.abs(v @ d)) for d in shifts), default=0.0)
+        half_c = Z_INTERVAL * np.sqrt(s2) / max(float(sv[0]), 1e-300) + sys_c
         ident["combination"] = {n_: float(c) for n_, c in zip(names, v, strict=True)}
         ident["combination_of"] = "normalised parameters (theta - min)/(max - min)"
         ident["value"] = value
-        ident["interval"] = [value - half_c, value + half_c]
+        lo_c, hi_c = value - half_c, value + half_c
+        if edges is not None:
+            # the region's extent along the best-fixed direction (v_0, up to its sign)
+            r_c = float(v @ r_center)
+            flip = float(np.sign(v @ r_vt[0])) or 1.0
+            e_minus, e_plus = (edges[0, 0], edges[0, 1]) if flip > 0 else (edges[0, 1], edges[0, 0])
+            lo_c, hi_c = min(lo_c, r_c - e_minus - sys_c), max(hi_c, r_c + e_plus + sys_c)
+        ident["interval"] = [lo_c, hi_c]
         ident["note"] = (
             "the data fix only this combination of "
             + ", ".join(names)
             + "; the separate intervals are those the data leave open along the others"
         )
-    return {"intervals": intervals, "identifiable": ident, "s2": s2, "mesh_shift_u": shift}
+    out = {"intervals": intervals, "identifiable": ident, "s2": s2, "mesh_shift_u": shift}
+    if edges is not None:
+        out["region_semi_axes"] = edges
+    return out
+
+
+def box_exit(u: np.ndarray, d: np.ndarray) -> float:
+    """Largest t with ``u + t d`` inside [0, 1]^k (d a direction)."""
+    t = np.inf
+    for ui, di in zip(u, d, strict=True):
+        if di > 1e-12:
+            t = min(t, (1.0 - ui) / di)
+        elif di < -1e-12:
+            t = min(t, -ui / di)
+    return float(max(t, 0.0))
+
+
+def region_probes(u: np.ndarray, jac: np.ndarray, s2: float) -> list[dict[str, Any]]:
+    """The likelihood-ratio region's probe points (module docstring) about the fit's centre.
+
+    Each probe: ``direction`` i (row of ``vt``), ``sign``, ``t`` (distance along it in
+    normalised parameters) and ``u``; the directions are returned with them as ``vt``.
+    """
+    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    probes: list[dict[str, Any]] = []
+    for i in range(vt.shape[0]):
+        t_lin = Z_INTERVAL * np.sqrt(s2) / sv[i] if sv[i] > 1e-12 * max(sv[0], 1e-300) else 1.0
+        for sign in (-1.0, 1.0):
+            d = sign * vt[i]
+            t_max = box_exit(u, d)
+            for m in REGION_MULTIPLES:
+                t = min(m * t_lin, t_max)
+                if t < MIN_STEP:
+                    continue
+                probes.append(
+                    {"direction": i, "sign": sign, "t": float(t), "u": (u + t * d).tolist()}
+                )
+                if t >= t_max:
+                    break
+    return probes
+
+
+def region_edges(
+    probes: list[dict[str, Any]], k: int, chi2_center: float, threshold: float
+) -> np.ndarray:
+    """Semi-axes ``e[i, side]`` (side 0: minus, 1: plus) of the region along each direction.
+
+    The likelihood-ratio region is the set ``chi2 <= threshold``; where chi2 is rough that set
+    need not be an interval, and the region's extent is its hull: the farthest probe inside,
+    extended toward the next probe beyond it (outside) by linear interpolation of chi2.
+    """
+    edges = np.zeros((k, 2))
+    for i in range(k):
+        for side, sign in enumerate((-1.0, 1.0)):
+            line = [(0.0, chi2_center)] + sorted(
+                (p["t"], p["chi2"]) for p in probes if p["direction"] == i and p["sign"] == sign
+            )
+            inside = [j for j, (_, c) in enumerate(line) if c <= threshold]
+            if not inside:
+                continue
+            j = inside[-1]
+            edge = line[j][0]
+            if j + 1 < len(line):
+                (t0, c0), (t1, c1) = line[j], line[j + 1]
+                edge = t0 + (threshold - c0) / (c1 - c0) * (t1 - t0)
+            edges[i, side] = max(edge, 0.0)
+    return edges
+
+
+def region_bounds(
+    center: np.ndarray, vt: np.ndarray, edges: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding box of the region: per parameter j, ``u_j +- sqrt(sum_i (e_i v_ij)^2)`` with each
+    direction's semi-axis on the side that moves u_j that way (the box of an ellipsoid with
+    semi-axes e_i along v_i, one half-ellipsoid per side)."""
+    k = center.size
+    lo, hi = center.copy(), center.copy()
+    for j in range(k):
+        up = [edges[i, 1] if vt[i, j] > 0 else edges[i, 0] for i in range(vt.shape[0])]
+        down = [edges[i, 0] if vt[i, j] > 0 else edges[i, 1] for i in range(vt.shape[0])]
+        hi[j] += float(np.sqrt(np.sum((np.asarray(up) * vt[:, j]) ** 2)))
+        lo[j] -= float(np.sqrt(np.sum((np.asarray(down) * vt[:, j]) ** 2)))
+    return lo, hi

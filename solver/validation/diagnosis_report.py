@@ -135,16 +135,37 @@ def _entry(state, name, params, curves, hist, u, jac, chi2, fitted, t_us, n_tota
     }
     if fitted and jac is not None:
         w_mesh, mesh_source = _whitened_mesh(state, name)
+        gn_shift = fine_gauss_newton_shift(state, name)
+        if gn_shift is not None:
+            mesh_source += (
+                " or of the difference between Gauss-Newton steps from the fitted point on the "
+                "two meshes (each with its secant from off), whichever is larger"
+            )
         evaluated = state.fits[name].evaluated if name in state.fits else None
-        unc = uncertainty(effect, u, jac, chi2, n_total, w_mesh, evaluated)
+        region = state.fits[name].region if name in state.fits else None
+        region = region if region is not None and region.get("solved") else None
+        unc = uncertainty(effect, u, jac, chi2, n_total, w_mesh, evaluated, region, gn_shift)
+        measured = (
+            f" and to the likelihood-ratio region measured by {len(region['probes'])} solves "
+            "along the principal directions"
+            if region is not None
+            else ""
+        )
         item["interval_includes"] = (
             "3 standard errors plus the parameter shift of 2x "
             + mesh_source
             + ", widened to every solved point within the likelihood-ratio bound"
+            + measured
             if w_mesh is not None
             else "3 standard errors, widened to every solved point within the likelihood-ratio "
-            "bound"
+            "bound" + measured
         )
+        if "region_semi_axes" in unc:
+            item["likelihood_region"] = {
+                "directions": region["vt"],  # type: ignore[index]
+                "semi_axes_minus_plus": unc["region_semi_axes"].tolist(),
+                "of": "normalised parameters (theta - min)/(max - min)",
+            }
         item["param_intervals"] = unc["intervals"]
         item["identifiable"] = unc["identifiable"]
         item["plausible"] = bool(delta_bic < 0 and not _pinned(effect, u, unc["identifiable"]))
@@ -177,6 +198,45 @@ def own_mesh_delta(state, name: str) -> dict[str, np.ndarray] | None:
         curves = {c: prepare_channel(hist, state._measurement[c]).model for c in state.channels}
         return {c: curves[c] - m["curves"][c] for c in state.channels}
     return None
+
+
+def secant_jacobian(jac: np.ndarray, du: np.ndarray, dw: np.ndarray) -> np.ndarray:
+    """Broyden's least-change update of ``jac`` to the secant ``dw = J du`` [L: Broyden, Math
+    Comp 19 (1965) 577; Dennis & Schnabel, Numerical Methods for Unconstrained Optimization
+    (1983) 8.1]: ``J + (dw - J du) du^T / (du^T du)``; for one parameter it is the secant."""
+    return jac + np.outer(dw - jac @ du, du) / float(du @ du)
+
+
+def fine_gauss_newton_shift(state, name: str) -> np.ndarray | None:
+    """``SHIFT_INFLATION (du_fine - du_coarse)``: the parameters' mesh bias estimated as the
+    difference between the Gauss-Newton steps ``du = -J^+ w(u)`` from the fitted point u on
+    the mesh at half the element size and on the fit's mesh [A: first-order estimate of where
+    the fit would land on the finer mesh; Richardson's factor 2 for the converged answer, as
+    ``SHIFT_INFLATION``]. Each mesh's J is the fit's Jacobian updated to that mesh's secant from
+    off to u (``secant_jacobian``: the baseline and its finer run, the fitted point and its
+    finer run, all solved already). The mesh difference projected on the fit's own Jacobian
+    (``_whitened_mesh``) can understate this: on curvature_mismatch it gave 0.01-0.04 of the
+    range where these steps differ by 0.11 (the finer mesh's response at the fitted point has
+    another shape, cos 0.76 to the coarse one's). None without those solves or at off."""
+    from .diagnosis_likelihood import SHIFT_INFLATION
+    from .diagnosis_rounds import fine_key, whitened_of
+    from .diagnosis_state import BASELINE, BASELINE_FINE
+
+    fit = state.fits.get(name)
+    if fit is None or fit.center is None or fit.center_key is None or fit.jac is None:
+        return None
+    keys = {"coarse": (fit.center_key, BASELINE), "fine": (fine_key(fit.center_key), BASELINE_FINE)}
+    if any(k not in state.curves for pair in keys.values() for k in pair):
+        return None
+    du = fit.center - off_u(catalog()[name])
+    if float(du @ du) <= 1e-12:
+        return None
+    steps = {}
+    for mesh, (at, off) in keys.items():
+        w = whitened_of(state, state.curves[at])
+        jac = secant_jacobian(fit.jac, du, w - whitened_of(state, state.curves[off]))
+        steps[mesh] = np.linalg.lstsq(jac, -w, rcond=1e-10)[0]
+    return SHIFT_INFLATION * (steps["fine"] - steps["coarse"])
 
 
 def _whitened_mesh(state, name: str) -> tuple[np.ndarray | None, str]:

@@ -1,4 +1,5 @@
-"""The rounds of a diagnosis: screen, line search, fit rounds, mesh checks (``diagnosis_fit``).
+"""The rounds of a diagnosis: screen, line search, fit rounds, the leaders' likelihood-ratio
+region, mesh checks (``diagnosis_fit``).
 
 Each function reads the solved curves in the state and adds the next round's requests.
 """
@@ -28,6 +29,7 @@ from .diagnosis_fit import (
     off_u,
     parabola_min,
     probe_u,
+    region_probes,
     screen_step,
     step_bounds,
     to_params,
@@ -216,6 +218,16 @@ def fit_round(state: DiagnosisState) -> None:
             converged = not first and (step < MIN_STEP or actual < 1e-3 * chi2)
         else:
             converged = fit.radius < MIN_STEP
+            chi2s = [float(w @ w) for w in ws]
+            b = int(np.argmin(chi2s))
+            if chi2s[b] < fit.chi2:
+                # the trial is worse but one of its neighbours beats the centre: that solved
+                # point becomes the centre (a fit must not report a point worse than one it has
+                # solved); the trial's secant is the linear model there, not taken at it
+                fit.jac = jacobian(ws[0], points[0], list(zip(points[1:], ws[1:], strict=True)))
+                fit.center, fit.center_key, fit.chi2, fit.w = points[b], keys[b], chi2s[b], ws[b]
+                fit.jac_fresh, converged = False, False
+                fit.history.append({"centre": "a neighbour of the rejected trial"})
         if converged or fit.rounds > MAX_TRIAL_ROUNDS:
             _stop(fit)
     leader = min((f.chi2 for f in state.fits.values()), default=np.inf)
@@ -245,7 +257,7 @@ def fit_round(state: DiagnosisState) -> None:
         fit.trial = trial
         _request_trial(state, effect, fit)
     if all(f.done for f in state.fits.values()):
-        request_mesh_checks(state)
+        request_region(state)
 
 
 def fine_key(key: str) -> str:
@@ -269,7 +281,9 @@ def _leaders(state: DiagnosisState) -> list[str]:
 
 
 def request_mesh_checks(state: DiagnosisState) -> None:
-    """One solve at half the element size at each leader's fitted point (its own mesh error)."""
+    """One solve at half the element size at each leader's fitted point (its own mesh error,
+    and with the baseline's pair the finer mesh's secant for the parameters' mesh shift:
+    ``diagnosis_report.fine_gauss_newton_shift``)."""
     if not state.mesh_error or state.stage == "mesh_check":
         return
     state.stage = "mesh_check"
@@ -277,3 +291,60 @@ def request_mesh_checks(state: DiagnosisState) -> None:
         key = state.fits[name].center_key
         if key is not None:
             _request(state, fine_key(key))
+
+
+def _s2(state: DiagnosisState, fit: FitState) -> float:
+    """``max(1, chi2/(N - k))`` as ``diagnosis_fit.uncertainty`` takes it."""
+    assert state._errors is not None
+    n_total = sum(e.n for e in state._errors.values())
+    k = len(catalog()[fit.name].params)
+    return max(1.0, fit.chi2 / max(n_total - k, 1))
+
+
+def request_region(state: DiagnosisState) -> None:
+    """Solve the leaders' likelihood-ratio region probes (``diagnosis_fit.region_probes``);
+    with none to solve, go on to the mesh checks."""
+    if state.stage == "region":
+        return
+    known = catalog()
+    for name in _leaders(state):
+        fit = state.fits[name]
+        assert fit.center is not None and fit.jac is not None
+        effect = known[name]
+        probes = region_probes(fit.center, fit.jac, _s2(state, fit))
+        _, _, vt = np.linalg.svd(fit.jac, full_matrices=False)
+        for p in probes:
+            p["key"] = effect_key(name, to_params(effect, np.asarray(p["u"])))
+            p["solved_before"] = p["key"] in state.curves
+            _request(state, p["key"])
+        fit.region = {
+            "center": fit.center.tolist(),
+            "chi2_center": fit.chi2,
+            "vt": vt.tolist(),
+            "probes": probes,
+        }
+    if state.requests:
+        state.stage = "region"
+    else:
+        request_mesh_checks(state)
+
+
+def region_round(state: DiagnosisState) -> None:
+    """Read the region probes' chi2; a probe better than the fit's centre becomes the centre
+    (a point solved and better is the fit's answer), then the mesh checks."""
+    known = catalog()
+    for fit in state.fits.values():
+        if fit.region is None or "solved" in fit.region:
+            continue
+        effect = known[fit.name]
+        for p in fit.region["probes"]:
+            w = whitened_of(state, state.curves[p["key"]])
+            p["chi2"] = float(w @ w)
+            point = to_u(effect, json.loads(p["key"].split(":", 1)[1]))
+            fit.evaluated.append((point.tolist(), p["chi2"]))
+            fit.solves += 0 if p["solved_before"] else 1
+            if p["chi2"] < fit.chi2:
+                fit.center, fit.center_key, fit.chi2, fit.w = point, p["key"], p["chi2"], w
+                fit.history.append({"centre": "a likelihood-ratio region probe"})
+        fit.region["solved"] = True
+    request_mesh_checks(state)

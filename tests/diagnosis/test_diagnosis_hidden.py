@@ -39,11 +39,9 @@ FIGURES: dict[str, dict] = {}
 # the protocol is on the built-in catalog: an effect plugin installed meanwhile (the plugin
 # test installs one into the shared environment) does not change the candidates
 CANDIDATES = [e.name for e in BUILTIN_EFFECTS]
-# a known limit, measured: the coarse mesh (1.0) responds to the curvature-mismatch gap profile
-# about 2.4 times more weakly (in 1/R_chest - 1/R_insert) than the fine one (0.5), so the fit
-# lands on a smaller chest radius than the hidden one, outside its interval (the effect still
-# ranks first and the error closes). Checked as that bias, so a change shows.
-MESH_BIASED = {"curvature_mismatch": ("chest_radius_mm", "below")}
+# every effect, curvature_mismatch included: its fit on the coarse mesh lands below the hidden
+# chest radius (measured: 290 mm for 350), and its interval reaches the hidden value through
+# the parameters' mesh shift (``diagnosis_report.fine_gauss_newton_shift``; see its docstring)
 
 
 def hidden_measurement(name: str | None, seed: int, distortion=None):
@@ -102,12 +100,7 @@ def test_hidden_effect_is_found_fitted_and_closes_the_error(name):
         solves=report["solves"],
     )
     assert item["plausible"]
-    if name in MESH_BIASED:
-        param, side = MESH_BIASED[name]
-        lo, hi = item["param_intervals"][param]
-        assert (hi < HIDDEN[name][param]) if side == "below" else (lo > HIDDEN[name][param])
-    else:
-        assert hidden_inside(catalog()[name], item), (item["params"], item["param_intervals"])
+    assert hidden_inside(catalog()[name], item), (item["params"], item["param_intervals"])
     for channel, values in item["nrmse_pct"].items():
         assert values["after"] <= tol[channel], (channel, values, tol[channel])
 

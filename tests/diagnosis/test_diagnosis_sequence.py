@@ -34,14 +34,15 @@ channels, so the margin there is thin. The fit needs the Jacobian refresh of
 Those figures were measured on a truth that was not clean: in shot 3 of the fine sequence a
 surface node slid in under the insert's edge at 1250-1300 us and the contact released 280 J
 (ledger error 2.8 %, under the 5 % guard). With the edge fixed (``kernels/contact.py``, the
-penalty fading across the last segment; shot 3's ledger error 0.94 %): compaction first at
-delta BIC -1565 (next edge_support -401); stiffening 0.716 [0.599, 0.833], permanent_set
-0.0191 [0.0121, 0.0260], but radius_mm 43.5 [40.0, 47.6] against the hidden 50: a known miss,
-asserted as that (``RADIUS_MISS``). It is not the mesh's bias: against the noise-free fine
-truth the coarse sequence's unweighted NRMSE falls monotonically from 40 to 55 mm (11.38,
-10.99, 10.85, 10.62, 10.57 % at 40, 43.5, 47, 50, 55 mm), so the radius is weakly fixed by the
-data and its interval is too narrow; the whitened fit's interval is the thing to mend. Every
-shot's channel still closes (tightest shot2.bfd 2.90 % against 3.07 %).
+penalty fading across the last segment; shot 3's ledger error 0.94 %) the fit stopped at
+chi2 864 with radius_mm 43.5 [40.0, 47.6], a miss, while it had solved a point at 848: a
+trial it rejected had a better forward-difference neighbour, which the fit then dropped.
+With that neighbour taken as the centre (``diagnosis_rounds.fit_round``) and the leader's
+likelihood-ratio region measured by solves (``diagnosis_fit.region_probes``; one of those
+probes, at chi2 820.3, became the centre): compaction first at delta BIC -1609; stiffening
+0.619 [0.487, 0.778], permanent_set 0.0183 [0.0141, 0.0225], radius_mm 53.9 [49.4, 57.2]
+against the hidden 0.6, 0.02, 50 (figures of the compaction-only diagnosis; the test's
+whole-catalog run prints its own).
 """
 
 from __future__ import annotations
@@ -86,7 +87,6 @@ HIDDEN = {"stiffening": 0.6, "permanent_set": 0.02, "radius_mm": 50.0}
 SEED = 40
 CANDIDATES = [e.name for e in BUILTIN_EFFECTS]  # the built-in catalog, not plugins
 FIGURES: dict[str, object] = {}
-RADIUS_MISS = "radius_mm"  # the parameter whose interval misses the hidden value
 _SOLVES: dict[str, list[Histories]] = {}
 
 
@@ -236,12 +236,7 @@ def test_compaction_is_found_fitted_and_closes_the_error_on_a_sequence():
         "verdict"
     ]
     assert item["plausible"]
-    # a known miss, measured (module docstring): the zone's radius comes out low and its
-    # interval stops short of the hidden 50 mm; checked as that miss, so a change shows
-    lo, hi = item["param_intervals"][RADIUS_MISS]
-    assert hi < HIDDEN[RADIUS_MISS], (item["params"], item["param_intervals"])
-    inside = {k: v for k, v in HIDDEN.items() if k != RADIUS_MISS}
-    assert hidden_inside(catalog()["compaction"], item, inside), (
+    assert hidden_inside(catalog()["compaction"], item, HIDDEN), (
         item["params"],
         item["param_intervals"],
     )
