@@ -113,6 +113,19 @@ def _solved(ctx: kinds.JobContext) -> dict[int, dict[str, dict[str, Any]]]:
     return out
 
 
+def failed_answer(mod: Any, child: dict[str, Any]) -> Any | None:
+    """A child whose model blew up (a ``SolverError``: deterministic) answers its request as
+    ``SolveFailed``, a bad point the diagnosis goes on without; any other end (cancelled, a
+    failure after its retries) is None: the diagnosis cannot go on."""
+    error = child.get("error") or {}
+    if child["status"] != "failed" or error.get("type") != "solver_error":
+        return None
+    solve_failed = getattr(mod, "SolveFailed", None)
+    if solve_failed is None:
+        return None
+    return solve_failed(str(error.get("message") or error.get("reason") or "solver error"))
+
+
 def step(
     ctx: kinds.JobContext,
     *,
@@ -153,8 +166,12 @@ def step(
             elif req.key in children:
                 child = children[req.key]
                 if child["status"] != "succeeded":
-                    why = (child.get("error") or {}).get("message") or child["status"]
-                    return None, f"the diagnosis solve {req.key} did not succeed: {why}"
+                    failed = failed_answer(mod, child)
+                    if failed is None:
+                        why = (child.get("error") or {}).get("message") or child["status"]
+                        return None, f"the diagnosis solve {req.key} did not succeed: {why}"
+                    results[req.key] = failed
+                    continue
                 with ctx.db.session() as session:
                     results[req.key] = (
                         shot_histories(session, ctx.tenant_id, child["id"], shots)

@@ -31,6 +31,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from ..effects import catalog
+from ..errors import SolverError
 from ..result import Histories
 from ..spec import JobSpec
 from .channelset import ChannelSet
@@ -55,6 +56,7 @@ from .diagnosis_state import (
     BASELINE_FINE,
     MAX_FITS,
     DiagnosisState,
+    SolveFailed,
     SolveRequest,
     _request,
     effect_key,
@@ -65,6 +67,7 @@ __all__ = [
     "BASELINE",
     "BASELINE_FINE",
     "DiagnosisState",
+    "SolveFailed",
     "SolveRequest",
     "advance_diagnosis",
     "diagnose",
@@ -139,7 +142,15 @@ def _store(state: DiagnosisState, results: dict[str, Any], measurement: ChannelS
     for req in state.requests:
         if req.key not in results:
             raise ComparisonError(f"no result for the solve {req.key!r}")
-        hist = histories_of(results[req.key], state.shots is not None)
+        answer = results[req.key]
+        if isinstance(answer, SolveFailed):
+            if req.key in (BASELINE, BASELINE_FINE):
+                what = "the model" if req.key == BASELINE else "the model at half the element size"
+                raise ComparisonError(f"{what} fails, nothing to diagnose: {answer.reason}")
+            state.failed[req.key] = answer.reason
+            state.solves += 1
+            continue
+        hist = histories_of(answer, state.shots is not None)
         state.curves[req.key] = {
             c: prepare_channel(hist, measurement[c]).model for c in state.channels
         }
@@ -238,10 +249,17 @@ def diagnose(
         mesh_error=mesh_error,
         max_fits=max_fits,
     )
+
+    def attempt(req: SolveRequest) -> Any:
+        try:
+            return run(req.spec)
+        except SolverError as exc:  # the model blew up at this point: a bad point, not a crash
+            return SolveFailed(str(exc))
+
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
         while not state.done:
             reqs = list(state.requests)
-            outs = list(pool.map(lambda r: run(r.spec), reqs))
+            outs = list(pool.map(attempt, reqs))
             advance_diagnosis(
                 state, {r.key: o for r, o in zip(reqs, outs, strict=True)}, measurement
             )

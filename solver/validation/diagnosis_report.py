@@ -10,6 +10,8 @@
   a channel's NRMSE falls by at least a quarter and by more than the window's noise floor.
 - ``plausible``: the fit improves (delta_bic < 0) and no separately identifiable parameter is
   pinned within 1 % of a bound of its range (a fit at a bound asks for more than the range).
+- ``failed_solves``: the solves whose model blew up (``SolverError``), with the reason; each was
+  taken as a bad point of its fit (``diagnosis_state``).
 - ``separate_with``: the model channel, not measured, on which the tied effects' fitted runs
   differ most (RMS difference over the baseline's range there).
 - ``unexplained`` [A]: the channels whose whitened residual after the recommended model (the
@@ -370,6 +372,13 @@ def build_report(state, measurement) -> dict[str, Any]:
                             "note": "searched along its probe line only (the best solved point "
                             "there); others fitted better"})  # fmt: skip
             continue
+        elif "failed" in scr:
+            ranking.append({"effect": name, "kind": known[name].kind, "params": None,
+                            "param_intervals": None, "plausible": False,
+                            "error_reduction_pct": {}, "delta_bic": None, "windows": [],
+                            "fitted": False, "note": "its probe solve failed (the model blows "
+                            f"up with it): {scr['failed']}"})  # fmt: skip
+            continue
         else:
             k = len(known[name].params)
             red = scr.get("reduction", 0.0)
@@ -442,6 +451,7 @@ def build_report(state, measurement) -> dict[str, Any]:
         "baseline": baseline,
         "n_samples": n_total,
         "solves": state.solves,
+        "failed_solves": [{"solve": k, "reason": v} for k, v in state.failed.items()],
         "rounds": state.rounds,
         "criterion": "BIC = chi2 + k ln N on residuals whitened by noise (with the file's CFC) "
         "and the baseline's mesh error (one solve at half the element size); significant "

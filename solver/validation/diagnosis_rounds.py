@@ -70,6 +70,15 @@ def screen(state: DiagnosisState, measurement: ChannelSet) -> None:
         params = to_params(effect, probe_u(effect))
         if effect.kind == "measurement":
             curves, _ = measurement_curves(state, effect, params, measurement)
+        elif effect_key(name, params) in state.failed:
+            state.screen[name] = {
+                "no_signal": False,
+                "failed": state.failed[effect_key(name, params)],
+                "step": 0.0,
+                "reduction": 0.0,
+                "start": to_params(effect, off_u(effect)),
+            }
+            continue
         else:
             curves = state.curves[effect_key(name, params)]
         s_w = whitened_of(state, curves) - w_base
@@ -124,9 +133,11 @@ def line_round(state: DiagnosisState) -> None:
         effect = known[fit.name]
         fractions, chi2s = [0.0], [fit.chi2]
         for f in (PROBE_FRACTION, *fit.line):
-            w = whitened_of(
-                state, state.curves[effect_key(fit.name, to_params(effect, line_point(effect, f)))]
-            )
+            key = effect_key(fit.name, to_params(effect, line_point(effect, f)))
+            if key in state.failed:  # the model blows up there: no point on the line
+                fit.history.append({"failed": key, "reason": state.failed[key]})
+                continue
+            w = whitened_of(state, state.curves[key])
             fractions.append(f)
             chi2s.append(float(w @ w))
             fit.evaluated.append((line_point(effect, f).tolist(), float(w @ w)))
@@ -184,6 +195,25 @@ def _refreshed(fit: FitState, points, keys, ws) -> None:
     fit.refresh = False
 
 
+def _failed_trial(state: DiagnosisState, fit: FitState, keys: list[str]) -> None:
+    """A trial (or a neighbour of it) whose solve failed: a rejected step. The trust radius
+    shrinks to a quarter of the step, as for a step that made chi2 worse; a failed refresh
+    (the Jacobian at the centre) ends the fit on the Jacobian it has."""
+    bad = [k for k in keys if k in state.failed]
+    fit.history.append({"failed": bad, "reason": state.failed[bad[0]]})
+    fit.solves += sum(1 for k in keys if k in state.failed or k in state.curves)
+    if fit.refresh:
+        fit.refresh, fit.jac_fresh = False, True
+        _stop(fit)
+        return
+    assert fit.trial is not None and fit.center is not None
+    fit.rounds += 1
+    step = float(np.max(np.abs(fit.trial - fit.center)))
+    fit.radius = 0.25 * step
+    if fit.radius < MIN_STEP or fit.rounds > MAX_TRIAL_ROUNDS:
+        _stop(fit)
+
+
 def fit_round(state: DiagnosisState) -> None:
     known = catalog()
     for fit in state.fits.values():
@@ -191,6 +221,9 @@ def fit_round(state: DiagnosisState) -> None:
             continue
         effect = known[fit.name]
         keys = _trial_keys(effect, fit.trial)
+        if any(k in state.failed for k in keys):
+            _failed_trial(state, fit, keys)
+            continue
         # parameters are rounded to 6 digits in the spec: use the values actually run
         points = [to_u(effect, json.loads(k.split(":", 1)[1])) for k in keys]
         ws = [whitened_of(state, state.curves[k]) for k in keys]
@@ -338,6 +371,10 @@ def region_round(state: DiagnosisState) -> None:
             continue
         effect = known[fit.name]
         for p in fit.region["probes"]:
+            if p["key"] in state.failed:  # the model blows up there: outside the region
+                p["chi2"] = float("inf")
+                p["failed"] = state.failed[p["key"]]
+                continue
             w = whitened_of(state, state.curves[p["key"]])
             p["chi2"] = float(w @ w)
             point = to_u(effect, json.loads(p["key"].split(":", 1)[1]))

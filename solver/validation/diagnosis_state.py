@@ -5,7 +5,10 @@ effect), either with ``@mesh/2`` for the same at half the element size. ``to_jso
 ``from_json`` carry a state between rounds (for a service that runs each round's solves as
 child jobs); the measurement is not part of it and is passed again to every round. For a
 shot sequence every stored curve and history holds all shots' channels as ``shot<k>.<name>``
-(``diagnosis_sequence``).
+(``diagnosis_sequence``). A solve that failed (a ``SolverError``: the model blew up at that
+point) is answered with ``SolveFailed``; its key and reason go into ``failed`` and the rounds
+treat the point as a bad one (a rejected trial, a point outside the region, no mesh check),
+except the baseline and its finer run, without which there is nothing to diagnose.
 """
 
 from __future__ import annotations
@@ -26,6 +29,13 @@ from .diagnosis_likelihood import ChannelErrorModel
 BASELINE = "baseline"
 BASELINE_FINE = "baseline@mesh/2"
 MAX_FITS = 3
+
+
+@dataclass
+class SolveFailed:
+    """The answer to a request whose solve failed (``SolverError``): why."""
+
+    reason: str
 
 
 @dataclass
@@ -50,6 +60,7 @@ class DiagnosisState:
     fits: dict[str, FitState] = field(default_factory=dict)
     screen: dict[str, dict[str, Any]] = field(default_factory=dict)
     measurement_fits: dict[str, dict[str, Any]] = field(default_factory=dict)
+    failed: dict[str, str] = field(default_factory=dict)  # key -> why its solve failed
     solves: int = 0
     rounds: int = 0
     report: dict[str, Any] | None = None
@@ -95,7 +106,10 @@ def _spec_for(state: DiagnosisState, key: str) -> JobSpec:
 
 
 def _request(state: DiagnosisState, key: str) -> None:
-    if key not in state.curves and all(r.key != key for r in state.requests):
+    """Ask for a solve, unless it is solved, asked for, or failed (solves are deterministic)."""
+    if key in state.curves or key in state.failed:
+        return
+    if all(r.key != key for r in state.requests):
         state.requests.append(SolveRequest(key, _spec_for(state, key)))
 
 
@@ -148,6 +162,7 @@ def state_to_json(state: DiagnosisState) -> dict[str, Any]:
         "fits": {k: _fit_to_json(f) for k, f in state.fits.items()},
         "screen": state.screen,
         "measurement_fits": meas_fits,
+        "failed": state.failed,
         "solves": state.solves,
         "rounds": state.rounds,
         "report": state.report,
@@ -173,6 +188,7 @@ def state_from_json(d: dict[str, Any]) -> DiagnosisState:
         full={k: _histories(h) for k, h in d["full"].items()},
         fits={k: _fit_from_json(f) for k, f in d["fits"].items()},
         screen=d["screen"],
+        failed=dict(d.get("failed", {})),
         solves=d["solves"],
         rounds=d["rounds"],
         report=d["report"],

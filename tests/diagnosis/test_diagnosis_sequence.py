@@ -39,10 +39,11 @@ chi2 864 with radius_mm 43.5 [40.0, 47.6], a miss, while it had solved a point a
 trial it rejected had a better forward-difference neighbour, which the fit then dropped.
 With that neighbour taken as the centre (``diagnosis_rounds.fit_round``) and the leader's
 likelihood-ratio region measured by solves (``diagnosis_fit.region_probes``; one of those
-probes, at chi2 820.3, became the centre): compaction first at delta BIC -1609; stiffening
-0.619 [0.487, 0.778], permanent_set 0.0183 [0.0141, 0.0225], radius_mm 53.9 [49.4, 57.2]
-against the hidden 0.6, 0.02, 50 (figures of the compaction-only diagnosis; the test's
-whole-catalog run prints its own).
+probes, at chi2 820.3, became the centre), and the mesh shift taken also from Gauss-Newton
+steps on both meshes (``diagnosis_report.fine_gauss_newton_shift``): compaction first at
+delta BIC -1609 (next edge_support, -401); stiffening 0.619 [0.487, 0.778], permanent_set
+0.0183 [0.0141, 0.0225], radius_mm 53.9 [48.7, 58.0] against the hidden 0.6, 0.02, 50; the
+tightest check shot2.bfd 2.30 % against 3.07 %.
 """
 
 from __future__ import annotations

@@ -93,3 +93,52 @@ def test_state_survives_json_between_rounds_and_measurement_effects_need_no_solv
     assert sensor["solves"] == 0
     assert sensor["error_reduction_pct"]["bfd"] == 0.0
     assert sensor["param_intervals"]["gain"][0] <= 0.8 <= sensor["param_intervals"]["gain"][1]
+
+
+def test_a_solve_that_blows_up_is_a_bad_point_not_a_failed_diagnosis():
+    """Solves whose model blows up (``SolverError``) are answered as failed: the diagnosis goes
+    on without them and names them in ``failed_solves``. Here every gap above 5 mm "blows
+    up": the line's far points, a fit trial's forward-difference neighbour (6 mm) and the
+    region's outermost probe on the upper side; the effect is still fitted and its interval
+    holds the hidden gap. A candidate whose probe blows up is reported as such; a baseline
+    that blows up is a clear error."""
+    from solver.errors import SolverError
+    from solver.validation.errors import ComparisonError
+
+    hidden = {"gap_mm": 4.0}
+    truth = simulate(fast_spec([("armor_body_gap", hidden)]))
+    measurement = synthetic_measurement(truth.histories[0], seed=3)
+
+    def blowing_up_above(limit_mm):
+        def solve(spec):
+            gaps = [e.params["gap_mm"] for e in spec.effects if e.name == "armor_body_gap"]
+            if gaps and gaps[0] > limit_mm:
+                raise SolverError("inverted_element", "tissue element 1 (muscle) failed", t_us=9.0)
+            return simulate(spec).histories[0]
+
+        return solve
+
+    kwargs = {"candidates": ["armor_body_gap"], "mesh_error": False}
+    report = diagnose(fast_spec(), measurement, **kwargs, solve=blowing_up_above(5.0))
+    failed = {f["solve"]: f["reason"] for f in report["failed_solves"]}
+    gaps = sorted(json.loads(k.split(":", 1)[1])["gap_mm"] for k in failed)
+    assert gaps[:3] == [5.02409, 6.0, 10.0] and gaps[-1] == 20.0, gaps  # region, trial, line
+    assert all(r.startswith("inverted_element: tissue element 1") for r in failed.values())
+    top = report["ranking"][0]
+    assert top["effect"] == "armor_body_gap" and report["significant"]
+    lo, hi = top["param_intervals"]["gap_mm"]
+    assert lo <= hidden["gap_mm"] <= hi <= 5.0 + 1e-9, (lo, hi)
+
+    # the probe itself blows up: no screen, no fit, and the report says why
+    report = diagnose(fast_spec(), measurement, **kwargs, solve=blowing_up_above(4.5))
+    entry = report["ranking"][0]
+    assert not entry["fitted"] and "its probe solve failed" in entry["note"]
+    assert not report["significant"]
+
+    def broken_baseline(spec):
+        if not spec.effects:
+            raise SolverError("inverted_element", "tissue element 1 (muscle) failed", t_us=5.0)
+        return simulate(spec).histories[0]
+
+    with pytest.raises(ComparisonError, match="the model fails, nothing to diagnose"):
+        diagnose(fast_spec(), measurement, **kwargs, solve=broken_baseline)

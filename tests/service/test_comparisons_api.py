@@ -167,3 +167,23 @@ def test_another_tenants_comparison_is_not_found(
         headers=auth(other),
     )
     problem(r, 404)
+
+
+def test_a_diagnosis_child_whose_model_blew_up_is_a_bad_point_not_a_failure() -> None:
+    """A child simulation that failed with a SolverError (deterministic: the worker records
+    ``{"type": "solver_error"}``) answers the diagnosis as ``SolveFailed``; a child that ended
+    otherwise (cancelled, failed after its retries) stops the diagnosis, as before."""
+    mod = diagnosis.module()
+    if mod is None:
+        pytest.skip("this build has no solver.validation.diagnose")
+    blown = {
+        "status": "failed",
+        "error": {"type": "solver_error", "reason": "inverted_element",
+                  "message": "inverted_element: tissue element 1 (muscle) failed at t = 9.00 us"},
+    }  # fmt: skip
+    answer = diagnosis.failed_answer(mod, blown)
+    assert isinstance(answer, mod.SolveFailed)
+    assert answer.reason.startswith("inverted_element: tissue element 1")
+    crashed = {"status": "failed", "error": {"type": "error", "reason": "OSError", "message": "x"}}
+    assert diagnosis.failed_answer(mod, crashed) is None
+    assert diagnosis.failed_answer(mod, {"status": "cancelled", "error": None}) is None
