@@ -327,6 +327,12 @@ def _separate_with(state, tied: list[str], hists: dict[str, Histories]) -> str |
     )
 
 
+def _stopped_at_off(fit: FitState) -> bool:
+    """A fit that ended (pruned, or its trials failed) still at off though it had solved a
+    better point (on its probe line): it is reported from that point, not as no effect."""
+    return bool(fit.jac is None and fit.evaluated and min(c for _, c in fit.evaluated) < fit.chi2)
+
+
 def build_report(state, measurement) -> dict[str, Any]:
     known = catalog()
     state._measurement = measurement
@@ -341,6 +347,20 @@ def build_report(state, measurement) -> dict[str, Any]:
     ranking, hists = [], {}
     for name in state.candidates:
         scr = state.screen.get(name, {})
+        if name in state.fits and _stopped_at_off(state.fits[name]):
+            f0 = state.fits[name]
+            best = min(f0.evaluated, key=lambda e: e[1])
+            k = len(known[name].params)
+            why = next((h["stopped"] for h in f0.history if "stopped" in h), "no trial improved")
+            ranking.append({"effect": name, "kind": known[name].kind,
+                            "params": to_params(known[name], np.asarray(best[0])),
+                            "param_intervals": None, "plausible": False,
+                            "error_reduction_pct": {},
+                            "delta_bic": float(best[1] - chi2_base + k * np.log(n_total)),
+                            "windows": [], "fitted": False,
+                            "note": f"its fit stopped at the effect off ({why}); the best point "
+                            "it solved (on its probe line), not fitted"})  # fmt: skip
+            continue
         if name in state.fits:
             f: FitState = state.fits[name]
             key = f.center_key

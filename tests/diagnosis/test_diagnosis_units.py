@@ -142,3 +142,25 @@ def test_a_solve_that_blows_up_is_a_bad_point_not_a_failed_diagnosis():
 
     with pytest.raises(ComparisonError, match="the model fails, nothing to diagnose"):
         diagnose(fast_spec(), measurement, **kwargs, solve=broken_baseline)
+
+
+def test_a_fit_pruned_at_off_is_reported_from_its_best_solved_point():
+    """Both candidates fitted; the gap's line points above 5 mm blow up, so its fit is still at
+    off when the pad's lead prunes it: it is reported from the best point it solved, with its
+    delta BIC, not as "no point better than off"."""
+    from solver.errors import SolverError
+
+    truth = simulate(fast_spec([("armor_body_gap", {"gap_mm": 4.0})]))
+    measurement = synthetic_measurement(truth.histories[0], seed=3)
+
+    def solve(spec):
+        gaps = [e.params["gap_mm"] for e in spec.effects if e.name == "armor_body_gap"]
+        if gaps and gaps[0] > 5.0:
+            raise SolverError("inverted_element", "tissue element 1 (muscle) failed", t_us=9.0)
+        return simulate(spec).histories[0]
+
+    report = diagnose(fast_spec(), measurement, candidates=["armor_body_gap", "trauma_pad"],
+                      mesh_error=False, solve=solve)  # fmt: skip
+    gap = next(e for e in report["ranking"] if e["effect"] == "armor_body_gap")
+    assert not gap["fitted"] and "its fit stopped at the effect off" in gap["note"]
+    assert gap["params"] == {"gap_mm": 5.0} and gap["delta_bic"] < -10.0
