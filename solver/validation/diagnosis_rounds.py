@@ -336,7 +336,7 @@ def _s2(state: DiagnosisState, fit: FitState) -> float:
 
 def request_region(state: DiagnosisState) -> None:
     """Solve the leaders' likelihood-ratio region probes (``diagnosis_fit.region_probes``);
-    with none to solve, go on to the mesh checks."""
+    with none left to solve, read them at once and go on to the mesh checks."""
     if state.stage == "region":
         return
     known = catalog()
@@ -356,10 +356,9 @@ def request_region(state: DiagnosisState) -> None:
             "vt": vt.tolist(),
             "probes": probes,
         }
-    if state.requests:
-        state.stage = "region"
-    else:
-        request_mesh_checks(state)
+    state.stage = "region"
+    if not state.requests:  # every probe solved (or failed) already
+        region_round(state)
 
 
 def region_round(state: DiagnosisState) -> None:
