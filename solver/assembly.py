@@ -78,6 +78,8 @@ class ShotModel:
     geometry: SiteGeometry | None
     d0_mm: float | None
     info: dict[str, Any] = field(default_factory=dict)
+    # the CFC class D_local is filtered with before VClocal (None: unfiltered, RESULT.md)
+    vc_filter_cfc: float | None = None
     # plugin slot: compiled per-step source terms, each called between steps as
     # term(t, dt, params, px, pv, pf, tx, tv, tf, ledger) and adding forces (per radian) for the
     # next velocity update and its work to ledger[EXTERNAL]; see run_shot

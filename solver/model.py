@@ -125,6 +125,7 @@ def build_shot(
         source=np.zeros((0, tl.N_SRC)),
         geometry=geom,
         d0_mm=expanded["impact_site"]["muscle_d0_mm"] if setup == "thorax" else None,
+        vc_filter_cfc=expanded["impact_site"].get("vc_filter_cfc"),
         info={
             "insert_curvature_radius_m": (
                 expanded["armor"]["curvature_radius_mm"] * 1e-3

@@ -39,7 +39,7 @@ def shot_histories(model: ShotModel, raw: dict[str, Any], out_dt: float) -> Hist
         channels["sternum.accel"] = np.gradient(channels["sternum.velocity"], out_dt)
     hist = Histories(0.0, out_dt, channels)
     if model.d0_mm is not None and "muscle.outer.disp" in channels:
-        hist.channels["vc_local"] = vc_local_history(hist, model.d0_mm)
+        hist.channels["vc_local"] = vc_local_history(hist, model.d0_mm, model.vc_filter_cfc)
         hist.units["vc_local"] = "m/s"
     return hist
 
@@ -73,7 +73,7 @@ def shot_summary(
     model: ShotModel, raw: dict[str, Any], hist: Histories, site_preset: str
 ) -> dict[str, Any]:
     """RESULT.md's summary for one shot (provenance is added by the caller)."""
-    s = summarize(hist, setup=site_preset, d0_mm=model.d0_mm)
+    s = summarize(hist, setup=site_preset, d0_mm=model.d0_mm, vc_filter_cfc=model.vc_filter_cfc)
     s["energy"] = energy_summary(raw)
     s["setup"] = {"impact_site": site_preset, "reading": SETUP_NOTES[model.setup]}
     return s

@@ -78,6 +78,8 @@ class Armor(_Strict):
 class ImpactSite(_Strict):
     preset: str = "am50_right_anterior"
     muscle_d0_mm: Annotated[float, Field(ge=5, le=100)] | None = None
+    # VClocal from D_local filtered at this SAE J211 / ISO 6487 class (None: unfiltered)
+    vc_filter_cfc: Literal[60, 180, 600, 1000] | None = None
     materials: dict[str, str] | None = None
 
     @field_validator("preset")
@@ -264,6 +266,8 @@ def expand(spec: JobSpec) -> dict[str, Any]:
         "effects": [_expanded_effect(e) for e in spec.effects],
         "solver": spec.solver.model_dump(),
     }
+    if spec.impact_site.vc_filter_cfc is not None:  # only when asked: other hashes unchanged
+        out["impact_site"]["vc_filter_cfc"] = spec.impact_site.vc_filter_cfc
     for layer in out["armor"]["layers"]:
         layer.setdefault("tile_mm", None)
     if spec.shots is not None:

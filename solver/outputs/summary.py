@@ -23,6 +23,7 @@ def summarize(
     *,
     setup: str,
     d0_mm: float | None,
+    vc_filter_cfc: float | None = None,
     stage_windows_us: dict[str, tuple[float, float]] | None = None,
     risk_curve: str = DEFAULT_RISK_CURVE,
 ) -> dict[str, Any]:
@@ -30,7 +31,8 @@ def summarize(
     parts of RESULT.md, computed from ``histories`` (SI, our clock: t = 0 at first contact).
 
     ``setup`` is the impact-site preset (``filling_block`` adds ``/bfd/indentation_mm``);
-    ``d0_mm`` the muscle layer's initial thickness for VClocal; ``stage_windows_us`` replaces
+    ``d0_mm`` the muscle layer's initial thickness for VClocal, ``vc_filter_cfc`` the CFC class
+    its compression is filtered with first (None: unfiltered); ``stage_windows_us`` replaces
     default stage windows by name. ``attenuation`` and ``vc_local`` are None without a body.
     Every number is finite or None. Raises ValueError for an unknown risk curve or an invalid
     stage window.
@@ -44,7 +46,7 @@ def summarize(
     summary = {
         "bfd": bfd_summary(t_us, channels, setup=setup),
         "attenuation": attenuation_summary(channels),
-        "vc_local": vc_local_summary(histories, d0_mm, risk_curve),
+        "vc_local": vc_local_summary(histories, d0_mm, risk_curve, vc_filter_cfc),
         "peaks": all_peaks(t_us, channels, histories.units),
         "stages": _stages.stages_summary(windows),
         "fits": fit_channels(t_us, channels, windows),

@@ -7,7 +7,15 @@ Gui, Zhu et al., CMES 148(1) 2026, after the viscous criterion of Lau & Viano (1
     VC(t)      = dD_local/dt (t) * C(t)      (m/s)
 
 dD_local/dt is taken by central differences at the output interval (``numpy.gradient``: second
-order inside, one-sided first order at the two ends), with no filter. The paper: D0 33.71 mm,
+order inside, one-sided first order at the two ends), with no filter, unless the spec asks for
+one (``impact_site.vc_filter_cfc``, PHYSICS.md 4: "no filter unless the spec asks"): then
+D_local is first passed through that SAE J211-1 / ISO 6487 channel-frequency-class filter
+(``validation.filters.cfc_filter``, the forward-backward Butterworth), and the compression, its
+rate and VC all come from the filtered D_local, as an ATD's chest deflection is filtered at CFC
+180 before VC [L: SAE J211-1 (2007) channel classes; Lau & Viano, J Trauma 26 (1986) 1080].
+Measured on the paper's case (docs/SOLVER.md): most of the raw compression peak lies above
+300 Hz, so the filter changes the numbers a lot (VClocal,max 28.8 m/s raw, 0.52 at CFC 180).
+The paper: D0 33.71 mm,
 max compression 1.22 mm (3.62 %), peak compression velocity 17.24 m/s at 62 us on our clock,
 VClocal,max 0.249 m/s.
 """
@@ -27,11 +35,17 @@ OUTER_CHANNEL = "muscle.outer.disp"
 INNER_CHANNEL = "muscle.inner.disp"
 
 
-def compression_history(histories: Histories) -> np.ndarray:
-    """D_local(t) = muscle.outer.disp - muscle.inner.disp (m); KeyError if a channel is missing."""
+def compression_history(histories: Histories, filter_cfc: float | None = None) -> np.ndarray:
+    """D_local(t) = muscle.outer.disp - muscle.inner.disp (m), CFC-filtered when ``filter_cfc``
+    is given (module docstring); KeyError if a channel is missing."""
     outer = np.asarray(histories.channels[OUTER_CHANNEL], dtype=float)
     inner = np.asarray(histories.channels[INNER_CHANNEL], dtype=float)
-    return outer - inner
+    d = outer - inner
+    if filter_cfc is None or d.size < 2:
+        return d
+    from ..validation.filters import cfc_filter
+
+    return cfc_filter(d, histories.dt_s, float(filter_cfc))
 
 
 def compression_rate(d_local_m: np.ndarray, dt_s: float) -> np.ndarray:
@@ -42,11 +56,14 @@ def compression_rate(d_local_m: np.ndarray, dt_s: float) -> np.ndarray:
     return np.gradient(d, dt_s)
 
 
-def vc_local_history(histories: Histories, d0_mm: float) -> np.ndarray:
-    """VC(t) = dD_local/dt * D_local/D0 (m/s), the ``vc_local`` channel (PHYSICS.md 4)."""
+def vc_local_history(
+    histories: Histories, d0_mm: float, filter_cfc: float | None = None
+) -> np.ndarray:
+    """VC(t) = dD_local/dt * D_local/D0 (m/s), the ``vc_local`` channel (PHYSICS.md 4), from
+    D_local filtered at ``filter_cfc`` when given."""
     if d0_mm is None or not float(d0_mm) > 0.0:
         raise ValueError(f"d0_mm must be a positive thickness, got {d0_mm!r}")
-    d = compression_history(histories)
+    d = compression_history(histories, filter_cfc)
     return compression_rate(d, histories.dt_s) * d / (1e-3 * float(d0_mm))
 
 
@@ -57,22 +74,27 @@ def _argmax_or_none(y: np.ndarray) -> int | None:
 
 
 def vc_local_summary(
-    histories: Histories, d0_mm: float | None, risk_curve_name: str
+    histories: Histories,
+    d0_mm: float | None,
+    risk_curve_name: str,
+    filter_cfc: float | None = None,
 ) -> dict[str, Any] | None:
     """RESULT.md ``/vc_local``; None when the muscle channels are missing (no body).
 
     Without ``d0_mm`` the compression and its rate are still given; the ratio, VC and risk
-    are None.
+    are None. ``filter_cfc``: D_local filtered at that CFC class first (module docstring);
+    ``d_local_filter_cfc`` says which (None: unfiltered).
     """
     if OUTER_CHANNEL not in histories.channels or INNER_CHANNEL not in histories.channels:
         return None
     t_us = sample_times_us(histories.t0_s, histories.dt_s, histories.n)
-    d = compression_history(histories)
+    d = compression_history(histories, filter_cfc)
     rate = compression_rate(d, histories.dt_s)
     i_d = _argmax_or_none(d)
     i_rate = _argmax_or_none(rate)
     out: dict[str, Any] = {
         "d0_mm": finite_or_none(d0_mm),
+        "d_local_filter_cfc": finite_or_none(filter_cfc) if filter_cfc is not None else None,
         "max_compression_mm": None if i_d is None else finite_or_none(1e3 * d[i_d]),
         "time_of_max_compression_us": None if i_d is None else finite_or_none(t_us[i_d]),
         "max_compression_ratio_pct": None,

@@ -72,3 +72,28 @@ def test_without_d0_only_the_compression_is_given():
 def test_no_muscle_channels_gives_none():
     h = Histories(0.0, DT_S, {"bfd": np.zeros(10)})
     assert vc_local_summary(h, D0_MM, "vcmax_ais4_two_point_logistic") is None
+
+
+def test_a_cfc_filter_removes_ringing_and_keeps_a_slow_compression():
+    """D(t) = D_max sin^2(pi (t - T)/T) on [T, 2T] (T = 20 ms: its content lies under 100 Hz,
+    inside CFC 180's pass band), plus a 20 kHz ringing of 5 % of D_max. Unfiltered, VC is the
+    ringing's (its rate 2 pi f A is 40 times the pulse's); with D_local at CFC 180 the ringing
+    goes and VC_max comes back to the pulse's closed form within 1 %, at T + T/3."""
+    period, dt = 20e-3, 10e-6
+    t = np.arange(0.0, 3 * period, dt)
+    pulse = np.where(
+        (t >= period) & (t <= 2 * period), D_MAX_M * np.sin(np.pi * (t - period) / period) ** 2, 0.0
+    )
+    ring = 0.05 * D_MAX_M * np.sin(2 * np.pi * 20e3 * t)
+    hist = Histories(0.0, dt, {"muscle.outer.disp": pulse + ring, "muscle.inner.disp": 0 * t})
+    d0 = D0_MM * 1e-3
+    vc_max = 3 * math.sqrt(3) / 8 * math.pi * D_MAX_M**2 / (period * d0)
+    raw = vc_local_summary(hist, D0_MM, "vcmax_ais4_two_point_logistic")
+    cfc = vc_local_summary(hist, D0_MM, "vcmax_ais4_two_point_logistic", filter_cfc=180)
+    assert raw["d_local_filter_cfc"] is None and cfc["d_local_filter_cfc"] == 180
+    assert raw["vc_max_m_s"] > 10 * vc_max
+    assert cfc["vc_max_m_s"] == pytest.approx(vc_max, rel=0.01)
+    assert cfc["time_of_vc_max_us"] == pytest.approx(1e6 * (period + period / 3), rel=0.01)
+    assert cfc["max_compression_mm"] == pytest.approx(1e3 * D_MAX_M, rel=0.01)
+    # the channel is the same filtered VC
+    assert vc_local_history(hist, D0_MM, 180).max() == pytest.approx(cfc["vc_max_m_s"], rel=1e-12)

@@ -104,3 +104,18 @@ def test_rib_cage_override_is_accepted():
         }
     )
     assert expand(spec)["impact_site"]["materials"] == {"rib_cage": "muscle"}
+
+
+def test_vc_filter_is_optional_and_only_a_spec_that_asks_hashes_differently():
+    base = json.loads((EXAMPLES / "paper_b1.json").read_text())
+    h = spec_sha256(parse_spec(base))
+    assert "vc_filter_cfc" not in expand(parse_spec(base))["impact_site"]
+    asked = json.loads(json.dumps(base))
+    asked["impact_site"]["vc_filter_cfc"] = 180
+    spec = parse_spec(asked)
+    assert expand(spec)["impact_site"]["vc_filter_cfc"] == 180
+    assert spec_sha256(spec) != h
+    asked["impact_site"]["vc_filter_cfc"] = 123  # not an SAE J211 class
+    with pytest.raises(SpecError) as info:
+        parse_spec(asked)
+    assert info.value.field == "impact_site.vc_filter_cfc", str(info.value)
