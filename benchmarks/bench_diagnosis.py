@@ -58,6 +58,8 @@ def main(argv: list[str]) -> None:
     print(f"solve time, summed : {sum(solve_times):.1f} s over 2 threads")
     print(f"verdict            : {report['verdict']}")
     print(f"top                : {top['effect']} {top['params']} delta BIC {top['delta_bic']:.1f}")
+    print(f"its intervals      : {top['param_intervals']}")
+    print(f"failed solves      : {len(report['failed_solves'])} (the model blew up there)")
 
 
 if __name__ == "__main__":
