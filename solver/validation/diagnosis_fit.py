@@ -34,16 +34,18 @@ Parameters are handled in normalised form ``u = (theta - min)/(max - min)`` in [
   identifiable combination (the leading right singular vector) is reported with its interval.
 - Likelihood-ratio region [L: Venzon & Moolgavkar, Appl Stat 37 (1988) 87; Bates & Watts,
   Nonlinear Regression Analysis (1988) 6.1]: the solver's response is not smooth at the
-  forward-difference scale (contact and failure events: a 0.017 mm change of the chest radius
-  moves ``sternum.accel`` by 5 % of its range), so a secant Jacobian can overstate what the
-  data fix (curvature_mismatch, measured: local chi2 curvature about 45 times the one over the
-  range). For the leading candidates the region ``chi2 <= chi2_min + Z_INTERVAL^2 s^2`` is
-  therefore measured by solves along each principal direction v_i of J (its right singular
-  vectors), at ``REGION_MULTIPLES`` of the linear half-width ``Z s / sv_i`` on both sides (cut
-  at the range); the region's extent on a line is the hull of its points inside (the farthest
-  inside, interpolated toward the next one out: rough chi2 makes the set non-convex). A
-  parameter's interval holds the bounding box of the ellipsoid with those measured
-  semi-axes (``region_bounds``), and never less than the linear interval.
+  forward-difference scale (the sub-microsecond content of element pressures and of the
+  accelerometer moves with tiny shifts in timing: a 0.017 mm change of the chest radius
+  moves ``sternum.accel`` by up to 5.5 % of its range; docs/SOLVER.md), so a secant Jacobian can
+  overstate what the data fix (curvature_mismatch, measured: the 5 % secant |J| 77 against
+  19 for the secant from off, a chi2 curvature 16 times too high). For the leading candidates
+  the region ``chi2 <= chi2_min + Z_INTERVAL^2 s^2`` is therefore measured by solves along
+  each principal direction v_i of J (its right singular vectors), at ``REGION_MULTIPLES`` of
+  the linear half-width ``Z s / sv_i`` on both sides (cut at the range); the region's extent
+  on a line is the hull of its points inside (the farthest inside, interpolated toward the
+  next one out: rough chi2 makes the set non-convex). A parameter's interval holds the
+  bounding box of the ellipsoid with those measured semi-axes (``region_bounds``), and never
+  less than the linear interval.
 """
 
 from __future__ import annotations
