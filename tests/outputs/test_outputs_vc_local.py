@@ -76,7 +76,7 @@ def test_no_muscle_channels_gives_none():
 
 def test_a_cfc_filter_removes_ringing_and_keeps_a_slow_compression():
     """D(t) = D_max sin^2(pi (t - T)/T) on [T, 2T] (T = 20 ms: its content lies under 100 Hz,
-    inside CFC 180's pass band, the lowest class a deflection is filtered with), plus a 20 kHz ringing of 5 % of D_max. Unfiltered, VC is the
+    inside CFC 180's pass band), plus a 20 kHz ringing of 5 % of D_max. Unfiltered, VC is the
     ringing's (its rate 2 pi f A is 40 times the pulse's); with D_local at CFC 180 the ringing
     goes and VC_max comes back to the pulse's closed form within 1 %, at T + T/3."""
     period, dt = 20e-3, 10e-6
