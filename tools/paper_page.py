@@ -56,7 +56,12 @@ NOTES = """\
   the thorax's near-axis response, not the armour, is what does not converge. The filling
   indentation is not mesh-converged either (stored presets: 75.2 mm at mesh 1, 201.2 mm at
   0.5; the block's axis node runs ahead of a 25 mm BFD and on into the block), so its band
-  is not yet a test of the armour.
+  is not yet a test of the armour. The block's axis elements tangle (at mesh 1 the first
+  bow-tie and a node across the axis come between 400 and 500 us; the guard's one-point area
+  check does not see them). Untangled, with a filling G of 3 MPa or more, the block's surface
+  follows the plate and the indentation equals the BFD (17.3 mm at 3 MPa), so the band needs an
+  armour with about 60 mm of BFD on the block; the 65.0 mm of the run above came from the
+  tangled node (docs/SOLVER.md).
 - BFD reading: the paper does not state the BFD peak. Its RMSE 0.427 mm and NRMSE 1.15 % give a
   normalising value of 37.1 mm, the peak if NRMSE was range-normalised; a mean-normalised NRMSE
   puts the peak at about 45-55 mm. The calibration aims at the mean-normalised reading's low end
