@@ -32,7 +32,7 @@ from .kernels.tissue_materials import N_HIST
 from .result import Histories, Result
 from .sensors import block_probes, plate_probes, thorax_probes
 from .spec import JobSpec, expand, spec_sha256
-from .tissue_mesh import new_tissue_state
+from .tissue_mesh import new_tissue_state, tangled_elements
 
 CHUNK_STEPS = 1000
 ENERGY_GUARD_PCT = 5.0  # a run whose ledger is off by more than this stops [A]
@@ -213,6 +213,9 @@ def run_shot(
             st["elem_pressure"], st["elem_vm"], model.proj, ledger_n, clock,
         )  # fmt: skip
     lo, hi = progress_span
+    # mesh quality, checked after every chunk (CHUNK_STEPS steps) and so at the end: the most
+    # tangled elements seen and the first check that saw any (tissue_mesh.tangled_elements)
+    tangled_max, tangled_first_us = 0, None
     while True:
         if cancelled is not None and cancelled():
             raise SolverCancelled(f"cancelled at t = {clock[tl.CL_T] * 1e6:.1f} us")
@@ -221,6 +224,11 @@ def run_shot(
         else:
             code = tl.advance(CHUNK_STEPS, clock, *args_state)
         t = clock[tl.CL_T]
+        if model.has_tissue and code != tl.RUN_TISSUE_FAILED:
+            n_tangled = tangled_elements(tx, model.tconn)
+            if n_tangled and tangled_first_us is None:
+                tangled_first_us = t * 1e6
+            tangled_max = max(tangled_max, n_tangled)
         if code == tl.RUN_TISSUE_FAILED:
             what = {1: "inverted_element", 2: "nonfinite"}.get(
                 int(st["status"][0]), "tissue_failed"
@@ -264,6 +272,9 @@ def run_shot(
         "dt_first_s": float(dt_first),
         "plate_state": pseg,
         "plate_x": model.px.copy(),
+        "tangled_max": tangled_max,
+        "chunk_steps": CHUNK_STEPS,
+        "tangled_first_us": tangled_first_us,
         "projectile": model.proj.copy(),
         "phase": float(model.proj[PS_PHASE]),
         "work_on_target_j": float(model.proj[PS_WORK]),

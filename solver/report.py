@@ -69,12 +69,30 @@ def energy_summary(raw: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def mesh_quality_summary(model: ShotModel, raw: dict[str, Any]) -> dict[str, Any] | None:
+    """The body mesh's tangled elements (``tissue_mesh.tangled_elements``), None without a
+    body. A tangled element's nodes are no longer a valid Lagrangian mesh: readings there (a
+    surface node's indentation, an element's pressure) are not to be trusted, though the run
+    goes on (the kernel's one-point check does not see it)."""
+    if not model.has_tissue:
+        return None
+    n = int(raw.get("tangled_max", 0))
+    first = raw.get("tangled_first_us")
+    return {
+        "tangled_elements_max": n,
+        "tangled_first_seen_us": None if first is None else float(first),
+        "checked": f"after every {raw.get('chunk_steps')} steps and at the end",
+        "valid": n == 0,
+    }
+
+
 def shot_summary(
     model: ShotModel, raw: dict[str, Any], hist: Histories, site_preset: str
 ) -> dict[str, Any]:
     """RESULT.md's summary for one shot (provenance is added by the caller)."""
     s = summarize(hist, setup=site_preset, d0_mm=model.d0_mm, vc_filter_cfc=model.vc_filter_cfc)
     s["energy"] = energy_summary(raw)
+    s["mesh_quality"] = mesh_quality_summary(model, raw)
     s["setup"] = {"impact_site": site_preset, "reading": SETUP_NOTES[model.setup]}
     return s
 

@@ -70,6 +70,28 @@ def element_volumes(x: np.ndarray, conn: np.ndarray) -> np.ndarray:
     return element_areas(x, conn) * x[conn, 0].mean(axis=1)
 
 
+def tangled_elements(x: np.ndarray, conn: np.ndarray) -> int:
+    """How many elements have a non-positive Jacobian at one of their four corners.
+
+    The bilinear quad's Jacobian determinant is bilinear in (xi, eta), so it is positive over
+    the whole element if and only if it is positive at the four corners, where it is the cross
+    product of the two edges leaving the corner (nodes counter-clockwise) [A: derived here].
+    A tangled (bow-tie or folded) element fails this while its one-point (centroid) area, all
+    the tissue kernel's inversion check sees, can still be positive.
+    """
+    if conn.shape[0] == 0:
+        return 0
+    p = x[conn]  # (ne, 4, 2)
+    bad = np.zeros(conn.shape[0], dtype=bool)
+    for a in range(4):
+        p0, p1, p3 = p[:, a], p[:, (a + 1) % 4], p[:, (a + 3) % 4]
+        cross = (p1[:, 0] - p0[:, 0]) * (p3[:, 1] - p0[:, 1]) - (p1[:, 1] - p0[:, 1]) * (
+            p3[:, 0] - p0[:, 0]
+        )
+        bad |= cross <= 0.0
+    return int(bad.sum())
+
+
 def element_centroids(x: np.ndarray, conn: np.ndarray) -> np.ndarray:
     """Mean nodal position (r, z) of each element, (ne, 2)."""
     return x[conn].mean(axis=1)

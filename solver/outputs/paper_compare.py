@@ -186,7 +186,23 @@ def compare_with_paper(
             )
         )
     rows.append(_stage_iii_order_row(thorax, tg, fe_offset_us))
+    summaries = {"thorax": thorax, "free_standing": free_standing, "filling_block": filling_block}
+    for row in rows:
+        _mark_tangled(row, summaries.get(row["setup"]))
     return rows
+
+
+def _mark_tangled(row: dict[str, Any], summary: dict[str, Any] | None) -> None:
+    """A reading from a run whose body mesh tangled (``/mesh_quality``, report.py) does not
+    pass, whatever its value: the nodes it reads are no longer a valid mesh."""
+    quality = (summary or {}).get("mesh_quality") or {}
+    if quality.get("valid", True):
+        return
+    row["pass"] = False
+    first = quality.get("tangled_first_seen_us")
+    when = f", first seen at {first:.0f} us" if isinstance(first, int | float) else ""
+    text = f"the body mesh tangled ({quality.get('tangled_elements_max')} elements{when})"
+    row["note"] = f"{row['note']}; {text}" if row["note"] else text
 
 
 def _stage_iii_order_row(
