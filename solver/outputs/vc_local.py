@@ -44,6 +44,8 @@ def compression_history(histories: Histories, filter_cfc: float | None = None) -
     d = outer - inner
     if filter_cfc is None or d.size < 2:
         return d
+    # imported here: solver.validation's package import pulls in its readers and comparison
+    # (about 230 modules) for every run, and only a spec asking for a filter needs it
     from ..validation.filters import cfc_filter
 
     return cfc_filter(d, histories.dt_s, float(filter_cfc))

@@ -220,6 +220,11 @@ class FitState:
     region: dict[str, Any] | None = None
 
 
+def variance_scale(chi2: float, n: int, k: int) -> float:
+    """``s^2 = max(1, chi2/(N - k))``: the covariance's scale (module docstring)."""
+    return max(1.0, chi2 / max(n - k, 1))
+
+
 def uncertainty(
     effect,
     u: np.ndarray,
@@ -249,7 +254,7 @@ def uncertainty(
     lo, hi = _span(effect)
     k = u.size
     names = [p.name for p in effect.params]
-    s2 = max(1.0, chi2 / max(n - k, 1))
+    s2 = variance_scale(chi2, n, k)
     _, sv, vt = np.linalg.svd(jac, full_matrices=False)
     ratio = float(sv[-1] / sv[0]) if sv.size and sv[0] > 0 else 0.0
     with np.errstate(divide="ignore", over="ignore"):
@@ -277,8 +282,8 @@ def uncertainty(
         r_vt = np.asarray(region["vt"], dtype=float)
         edges = region_edges(region["probes"], r_vt.shape[0], region["chi2_center"], threshold)
         r_lo, r_hi = region_bounds(r_center, r_vt, edges)
-        lo_u = np.maximum(0.0, np.minimum(lo_u, r_lo - np.abs(shift)))
-        hi_u = np.minimum(1.0, np.maximum(hi_u, r_hi + np.abs(shift)))
+        lo_u = np.maximum(0.0, np.minimum(lo_u, r_lo - shift))
+        hi_u = np.minimum(1.0, np.maximum(hi_u, r_hi + shift))
     for point, c2 in evaluated or []:
         if c2 <= threshold:
             lo_u = np.minimum(lo_u, point)

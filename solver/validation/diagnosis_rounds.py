@@ -35,6 +35,7 @@ from .diagnosis_fit import (
     to_params,
     to_u,
     update_radius,
+    variance_scale,
 )
 from .diagnosis_likelihood import BIC_TIE
 from .diagnosis_sequence import transformed
@@ -160,6 +161,11 @@ def line_round(state: DiagnosisState) -> None:
         _request_trial(state, known[fit.name], fit)
 
 
+def _key_point(effect: Effect, key: str) -> np.ndarray:
+    """The normalised parameters a solve's key was run with (rounded to 6 digits in the spec)."""
+    return to_u(effect, json.loads(key.split(":", 1)[1]))
+
+
 def _trial_keys(effect: Effect, u: np.ndarray) -> list[str]:
     return [effect_key(effect.name, to_params(effect, v)) for v in [u, *fd_points(u)]]
 
@@ -225,7 +231,7 @@ def fit_round(state: DiagnosisState) -> None:
             _failed_trial(state, fit, keys)
             continue
         # parameters are rounded to 6 digits in the spec: use the values actually run
-        points = [to_u(effect, json.loads(k.split(":", 1)[1])) for k in keys]
+        points = [_key_point(effect, k) for k in keys]
         ws = [whitened_of(state, state.curves[k]) for k in keys]
         chi2 = float(ws[0] @ ws[0])
         fit.evaluated.extend((p.tolist(), float(w @ w)) for p, w in zip(points, ws, strict=True))
@@ -327,11 +333,10 @@ def request_mesh_checks(state: DiagnosisState) -> None:
 
 
 def _s2(state: DiagnosisState, fit: FitState) -> float:
-    """``max(1, chi2/(N - k))`` as ``diagnosis_fit.uncertainty`` takes it."""
+    """The covariance scale ``diagnosis_fit.uncertainty`` will take for this fit."""
     assert state._errors is not None
     n_total = sum(e.n for e in state._errors.values())
-    k = len(catalog()[fit.name].params)
-    return max(1.0, fit.chi2 / max(n_total - k, 1))
+    return variance_scale(fit.chi2, n_total, len(catalog()[fit.name].params))
 
 
 def request_region(state: DiagnosisState) -> None:
@@ -376,7 +381,7 @@ def region_round(state: DiagnosisState) -> None:
                 continue
             w = whitened_of(state, state.curves[p["key"]])
             p["chi2"] = float(w @ w)
-            point = to_u(effect, json.loads(p["key"].split(":", 1)[1]))
+            point = _key_point(effect, p["key"])
             fit.evaluated.append((point.tolist(), p["chi2"]))
             fit.solves += 0 if p["solved_before"] else 1
             if p["chi2"] < fit.chi2:
