@@ -73,9 +73,10 @@ def element_volumes(x: np.ndarray, conn: np.ndarray) -> np.ndarray:
 def tangled_elements(x: np.ndarray, conn: np.ndarray) -> int:
     """How many elements have a non-positive Jacobian at one of their four corners.
 
-    The bilinear quad's Jacobian determinant is bilinear in (xi, eta), so it is positive over
-    the whole element if and only if it is positive at the four corners, where it is the cross
-    product of the two edges leaving the corner (nodes counter-clockwise) [A: derived here].
+    The bilinear quad's Jacobian determinant is linear in xi and in eta (its xi eta terms
+    cancel), so it is positive over the whole element if and only if it is positive at the four
+    corners, where it is the cross product of the two edges leaving the corner (nodes
+    counter-clockwise) [A: derived here].
     A tangled (bow-tie or folded) element fails this while its one-point (centroid) area, all
     the tissue kernel's inversion check sees, can still be positive.
     """
