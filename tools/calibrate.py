@@ -1,7 +1,8 @@
 """Calibrate the presets' uncertain parameters to the paper's three set-ups (issue 4).
 
 Rerun: ``.venv/bin/python tools/calibrate.py all [--write]`` (or one stage: ``armour``,
-``filling``, ``tissue``; ``check`` runs the paper's trends and table with the stored values).
+``filling``, ``tissue``; ``check`` runs the paper's trends and table with the stored values;
+``reach`` measures how far each row can move inside the ranges, ``calibration_reach.py``).
 One parameter set serves all three set-ups; every value stays inside the ``min``/``max`` of
 its preset entry (the search runs over the unit cube mapped onto those bounds). Targets come
 only from ``solver/data/paper_targets.json``. With ``--write`` the values go into the preset
@@ -53,6 +54,7 @@ from calibration_common import (
     run,
     stored_value,
 )
+from calibration_reach import RECORD, json_ready, study, write_record
 from calibration_tissue import (
     INDENT_TARGET_MM,
     TRIES,
@@ -123,7 +125,7 @@ def write(values: dict[str, float], stage_of: dict[str, str], rows: list[dict]) 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("stage", choices=["all", "armour", "filling", "tissue", "check"])
+    ap.add_argument("stage", choices=["all", "armour", "filling", "tissue", "check", "reach"])
     ap.add_argument("--maxiter", type=int, default=60, help="armour generations")
     ap.add_argument("--tissue-maxiter", type=int, default=5, help="tissue generations")
     ap.add_argument("--write", action="store_true", help="write the values into the preset files")
@@ -138,6 +140,12 @@ def main() -> None:
         for stage, found in json.loads(Path(args.resume).read_text()).items():
             values.update(found)
             stage_of.update(dict.fromkeys(found, stage))
+    if args.stage == "reach":
+        record = study(values)
+        write_record(record)
+        print(json.dumps(json_ready(record), indent=1))
+        print(f"wrote {RECORD.relative_to(ROOT)}", file=sys.stderr)
+        return
     blocked = ""
     if args.stage in ("all", "armour"):
         candidates = calibrate_armour(args.maxiter, {n: values[n] for n in ARMOUR}, args.workers)

@@ -70,6 +70,28 @@ NOTES = """\
 - Set-ups: the BFD curves are read as the insert alone in a frame (3D-DIC needs a view of the
   back face), the indentation as the insert on a block of filling, the organ responses as the
   insert on the thorax (`solver/data/paper_targets.json`, `configurations`).
+- What the preset ranges can reach (`tools/calibrate.py reach`, the table below; mesh 1,
+  2026-12-18). Searched one row at a time, four rows come inside their bands: the
+  free-standing time to a real peak (1106 us), the time of the peak compression rate (82 us),
+  the sternum's back-to-front pressure ratio (41.4 %) and the stage-III order (right lung
+  18 us after the costal cartilage, heart after it). Each does so with parameters that put
+  other rows far out (the peak at 1106 us is 8.8 mm high), so they are candidates for the
+  joint calibration, not a calibration. Five rows stay out even searched alone:
+  - the muscle layer's maximum compression (best 3.51 mm against 0.85-1.59 mm, with the
+    muscle's G at 9.3 MPa of its 10 MPa bound), and with it VClocal,max (best 4.73 m/s
+    against 0.19-0.31) and the peak compression rate (best 67.5 m/s against 12.1-22.4). The
+    back face bulges into the thorax over about 20 mm of half-width (the laminate's profile at
+    100-300 us), and the 33.7 mm muscle layer flows aside under it: PHYSICS.md 2.3's crater.
+    A stiffer laminate in bending widens the bulge (compression 5.8 mm at bending factor 1)
+    but cuts the insert's own BFD (14.2 mm free-standing);
+  - the right lung's stress attenuation (best 97.0 % against 59.3-71.3 %): with G = 0 the
+    lung's equivalent stress is its tensor viscosity's, and at the viscosity's 10 Pa s bound
+    its peak is still 3 % of the rib's;
+  - the heart's stress attenuation (best 98.3 % against 76.2-88.2 %): no parameter in range
+    moves it by more than 1 point;
+  - the filling indentation: an untangled block reads at most 23.4 mm (filling G 1.3 MPa;
+    readings from softer, tangled fillings do not count), against 52.7-66.1 mm. The armour's
+    BFD on the block would have to be near 60 mm.
 - `tests/solver/test_paper_bands.py` keeps the rows inside their bands inside them and holds the
   others at the numbers above.
 """
@@ -156,6 +178,46 @@ def plot_sternum(base, tg: dict) -> None:
     plt.close(fig)
 
 
+REACH = DOCS / "calibration_reach.json"
+
+
+def reach_section() -> str:
+    """docs/calibration_reach.json (``tools/calibrate.py reach``) as a table, when present."""
+    if not REACH.exists():
+        return ""
+    rec = json.loads(REACH.read_text())
+    lines = [
+        "## What the preset ranges can reach (issue 4)",
+        "",
+        f"`tools/calibrate.py reach` ({rec['date']}, mesh 1; `tools/calibration_reach.py` says "
+        "how): each row's lowest and highest value with one parameter at a range end and the "
+        "others stored, and for a row out of its band the closest a search for that row alone "
+        "came (differential evolution over the four parameters that moved it most, the rest at "
+        "their helpful end). A row the search for it alone cannot bring in is out of reach of "
+        "the joint calibration as far as these solves show. The free-standing rows are read "
+        "over 3 ms, as the armour stage reads them: 3000 us means no real peak (a BFD falling "
+        "by 5 % within 500 us) before then.",
+        "",
+        "| quantity | band | stored | lowest (one at a time) | highest (one at a time) "
+        "| own search: best | in band | parameters at a range end |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for q, r in rec["rows"].items():
+        lo, hi = r.get("lowest", {}), r.get("highest", {})
+        d = r.get("directed")
+        best = _fmt(d["best_value"]) if d else "-"
+        inb = ("yes" if d["in_band"] else "NO") if d else "yes (stored)"
+        ends = ", ".join(d["at_range_end"]) if d else ""
+        lines.append(
+            f"| `{q}` | {_fmt(r['band'])} | {_fmt(r['stored'])} "
+            f"| {_fmt(lo.get('value'))} ({lo.get('parameter', '-')} {lo.get('end', '')}) "
+            f"| {_fmt(hi.get('value'))} ({hi.get('parameter', '-')} {hi.get('end', '')}) "
+            f"| {best} | {inb} | {ends} |"
+        )
+    lines += ["", "The stage-III order row is its smaller onset margin in us (band 0 to inf).", ""]
+    return "\n".join(lines)
+
+
 def main() -> None:
     IMG.mkdir(parents=True, exist_ok=True)
     tg = load_paper_targets()
@@ -177,6 +239,7 @@ def main() -> None:
             markdown_table(rows),
             "",
             NOTES,
+            reach_section(),
             "## Curves",
             "",
             "![BFD](img/paper_bfd.png)",

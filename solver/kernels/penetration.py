@@ -22,7 +22,9 @@ The residual rod then rides on the target as a rigid mass by a momentum-conservi
 impulse each step [A]: ``J = max(0, V_rel) m_rod m_t/(m_rod + m_t)``, rod ``V -= J/m_rod``,
 force on the target ``J/dt`` (push only, so a faster target leaves the rod behind). ``m_t`` is
 the target mass the driver says moves with the impact point (e.g. the plate and ceramic inside
-the conoid, ``target_mass_within``).
+the conoid, ``target_mass_within``), and the target's velocity is then the one that mass moves
+with: the driver passes the conoid's load-weighted mean velocity (``conoid_mean_velocity``),
+not the plate centre node's, which is light (mass ~ r dr) and rings [A].
 
 Force on the target (N, total, not per radian): ``A_p p`` with the interface pressure
 ``p = Y_p + c_f rho_p (V_rel - U)^2`` (eroding regimes) or ``R_t + 1/2 rho_t V_rel^2`` (rigid).
@@ -232,6 +234,40 @@ def conoid_load(R, force, a, f):
         f[e, 1] += p * (rj * q2 - q3) / dr
         f[e + 1, 1] += p * (q3 - ri * q2) / dr
     return p
+
+
+@numba.njit(cache=True, nogil=True)
+def conoid_mean_velocity(R, W, a):
+    """Velocity of the conoid under a uniform pressure: ``sum w_i W_i / sum w_i`` (m/s).
+
+    ``w_i = int_0^a N_i r dr`` are the consistent weights of ``conoid_load`` (the share of a
+    uniform pressure on r <= a that node i takes), so the load's power is exactly
+    ``F x`` this velocity. On a plate of uniform areal mass they are also the lumped nodal
+    masses inside the conoid, so it is the conoid's momentum-mean velocity too [A: the riding
+    rod's plastic impulse is against the conoid's mass, ``target_mass_within``, and so at its
+    velocity]. ``R`` (n,) current radii, ``W`` (n,) velocities along the shot line, ``a`` the
+    load radius (capped at ``R[-1]``); below one segment it is W[0].
+    """
+    n = R.shape[0]
+    a_eff = min(a, R[n - 1])
+    num = 0.0
+    den = 0.0
+    for e in range(n - 1):
+        ri = R[e]
+        rj = R[e + 1]
+        if ri >= a_eff:
+            break
+        dr = rj - ri
+        if dr <= 0.0:
+            continue
+        b = min(rj, a_eff)
+        q2 = 0.5 * (b * b - ri * ri)
+        q3 = (b * b * b - ri * ri * ri) / 3.0
+        wi = (rj * q2 - q3) / dr
+        wj = (q3 - ri * q2) / dr
+        num += wi * W[e] + wj * W[e + 1]
+        den += wi + wj
+    return num / den if den > 0.0 else W[0]
 
 
 @numba.njit(cache=True, nogil=True)

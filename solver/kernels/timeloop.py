@@ -30,10 +30,13 @@ import numpy as np
 from .contact import contact_forces
 from .ledger import CONTACT, ERODED, EXTERNAL, KINETIC
 from .penetration import (
+    PH_RIDING,
+    PS_PHASE,
     PS_V,
     PS_WORK,
     TWO_PI,
     conoid_load,
+    conoid_mean_velocity,
     conoid_radius,
     penetration_step,
     projectile_kinetic_energy,
@@ -187,7 +190,12 @@ def evaluate_forces(
     a = conoid_radius(proj_params, t)
     m_t = target_mass_within(px[:, 0], pm, a)
     if dt > 0.0:
-        force = penetration_step(proj, proj_params, pv[0, 1], m_t, dt, ledger)
+        # the riding rod's collision partner is the conoid's mass, so it meets the conoid's
+        # velocity, not the light centre node's (penetration.py); eroding, the centre's
+        v_t = pv[0, 1]
+        if proj[PS_PHASE] == PH_RIDING:
+            v_t = conoid_mean_velocity(px[:, 0], pv[:, 1], a)
+        force = penetration_step(proj, proj_params, v_t, m_t, dt, ledger)
     else:
         force = 0.0
     pfc[:, 1] = 0.0

@@ -26,7 +26,7 @@ from solver.validation.diagnosis_fit import (
     uncertainty,
 )
 from solver.validation.diagnosis_likelihood import ChannelErrorModel
-from solver.validation.diagnosis_rounds import fit_round
+from solver.validation.diagnosis_rounds import fit_round, region_round
 from solver.validation.diagnosis_state import DiagnosisState, effect_key
 
 # a correlated two-parameter linear model: w(u) = J (u - u_star), chi2 = |w|^2 + CHI2_MIN
@@ -140,6 +140,42 @@ def test_a_rejected_trials_better_neighbour_becomes_the_centre(monkeypatch):
     assert not fit.done and not fit.jac_fresh  # goes on; its Jacobian is the trial's secant
     assert fit.jac == pytest.approx(np.array([[(1.0 - 3.0) / FD_STEP]]))
     assert requested  # the next trial is asked for
+
+
+def test_a_failed_region_probe_is_outside_the_region(monkeypatch):
+    """A probe whose solve blew up (in ``state.failed``) counts as outside: chi2 inf, the reason
+    kept on the probe, and the region's edge on that side stops at the last probe inside it
+    (no interpolation toward a point the model could not solve); the other side is untouched.
+    chi2 - min = m^2 at m t_lin (as in the rough test): inside at 1 and 2 t_lin, out at 4."""
+    effect = catalog()["curvature_mismatch"]  # one parameter
+    u0, jac = np.array([0.5]), np.array([[40.0]])
+    t_lin = Z_INTERVAL / 40.0
+    key = lambda u: effect_key(effect.name, to_params(effect, u))  # noqa: E731
+    probes = region_probes(u0, jac, 1.0)
+    for p in probes:
+        p["key"], p["solved_before"] = key(np.asarray(p["u"])), False
+    far_plus = max((p for p in probes if p["sign"] > 0), key=lambda p: p["t"])
+    assert far_plus["t"] == pytest.approx(REGION_MULTIPLES[-1] * t_lin)
+    curves = {
+        p["key"]: float(np.sqrt(CHI2_MIN + (40.0 * p["t"] / 3.0) ** 2))
+        for p in probes
+        if p is not far_plus
+    }
+    state = _one_channel_state({key(u0): float(np.sqrt(CHI2_MIN)), **curves})
+    why = "inverted_element: tissue element 1 (muscle) failed at 9 us"
+    state.failed = {far_plus["key"]: why}
+    monkeypatch.setattr("solver.validation.diagnosis_rounds.request_mesh_checks", lambda s: None)
+    fit = FitState(name=effect.name, center=u0, center_key=key(u0), chi2=CHI2_MIN, jac=jac,
+                   w=np.array([np.sqrt(CHI2_MIN)]), rounds=3, jac_fresh=True)  # fmt: skip
+    fit.region = {"center": u0.tolist(), "chi2_center": CHI2_MIN, "vt": [[1.0]], "probes": probes}
+    state.fits = {effect.name: fit}
+    region_round(state)
+    assert far_plus["chi2"] == float("inf") and far_plus["failed"] == why
+    assert all(np.isfinite(p["chi2"]) for p in probes if p is not far_plus)
+    assert fit.center == pytest.approx(u0)  # no probe is better than the centre
+    edges = region_edges(probes, 1, CHI2_MIN, CHI2_MIN + Z_INTERVAL**2)
+    assert edges[0, 1] == pytest.approx(2.0 * t_lin, rel=1e-9)  # stops at the last inside
+    assert edges[0, 0] == pytest.approx((2.0 + 2.0 * 5.0 / 12.0) * t_lin, rel=1e-9)
 
 
 def _two_mesh_state(effect, center, w_coarse, w_fine) -> DiagnosisState:

@@ -98,10 +98,11 @@ def test_state_survives_json_between_rounds_and_measurement_effects_need_no_solv
 def test_a_solve_that_blows_up_is_a_bad_point_not_a_failed_diagnosis():
     """Solves whose model blows up (``SolverError``) are answered as failed: the diagnosis goes
     on without them and names them in ``failed_solves``. Here every gap above 5 mm "blows
-    up": the line's far points, a fit trial's forward-difference neighbour (6 mm) and the
-    region's outermost probe on the upper side; the effect is still fitted and its interval
-    holds the hidden gap. A candidate whose probe blows up is reported as such; a baseline
-    that blows up is a clear error."""
+    up": the line's far points (10 and 20 mm) and a fit trial's forward-difference neighbour
+    (6 mm); the effect is still fitted and its interval holds the hidden gap. (A region probe
+    that blows up: ``test_diagnosis_region.test_a_failed_region_probe_is_outside_the_region``;
+    which of the region's probes pass 5 mm here depends on the solver's path.) A candidate
+    whose probe blows up is reported as such; a baseline that blows up is a clear error."""
     from solver.errors import SolverError
     from solver.validation.errors import ComparisonError
 
@@ -122,7 +123,7 @@ def test_a_solve_that_blows_up_is_a_bad_point_not_a_failed_diagnosis():
     report = diagnose(fast_spec(), measurement, **kwargs, solve=blowing_up_above(5.0))
     failed = {f["solve"]: f["reason"] for f in report["failed_solves"]}
     gaps = sorted(json.loads(k.split(":", 1)[1])["gap_mm"] for k in failed)
-    assert gaps[:3] == [5.02409, 6.0, 10.0] and gaps[-1] == 20.0, gaps  # region, trial, line
+    assert all(g > 5.0 for g in gaps) and {6.0, 10.0, 20.0} <= set(gaps), gaps  # trial, line
     assert all(r.startswith("inverted_element: tissue element 1") for r in failed.values())
     top = report["ranking"][0]
     assert top["effect"] == "armor_body_gap" and report["significant"]

@@ -21,15 +21,17 @@ INSIDE_BANDS = ("bfd_peak_mm",)
 # invert the axis muscle element of the paper's thorax at mesh_scale 0.5, which fails
 # tests/verification/test_convergence.py, so it was not written (see the issue-4 report). These
 # are the rows' numbers with the provisional values: the value and the absolute floor of its
-# tolerance. docs/PAPER.md and the report say which mechanism keeps each one out of its band.
+# tolerance (2026-12-18, with the riding rod meeting the conoid's mean velocity). docs/PAPER.md
+# says which mechanism keeps each one out of its band, and what the ranges can reach
+# (tools/calibrate.py reach).
 BEST_FIT: dict[str, tuple[float, float]] = {
     "bfd_time_to_peak_us": (1600.0, 20.0),
-    "filling_indentation_mm": (75.18, 5.0),
-    "vc_local_max_m_s": (28.85, 0.5),
-    "max_compression_mm": (9.839, 0.5),
-    "max_compression_velocity_m_s": (121.9, 5.0),
-    "time_of_max_velocity_us": (207.0, 5.0),
-    "sternum_back_to_front_pressure_pct": (14.4, 1.5),
+    "filling_indentation_mm": (75.22, 5.0),
+    "vc_local_max_m_s": (29.46, 0.5),
+    "max_compression_mm": (9.791, 0.5),
+    "max_compression_velocity_m_s": (122.7, 5.0),
+    "time_of_max_velocity_us": (208.0, 5.0),
+    "sternum_back_to_front_pressure_pct": (14.32, 1.5),
     "right_lung_stress_attenuation_pct": (99.75, 1.0),
     "heart_stress_attenuation_pct": (98.81, 1.0),
 }

@@ -181,6 +181,32 @@ def test_conoid_radius_and_load():
     assert pn.target_mass_within(R, m, 0.0145) == pytest.approx(2.0 * math.pi * 6.0, rel=1e-12)
 
 
+def test_conoid_mean_velocity_is_the_load_weighted_mean():
+    """The riding rod meets the conoid's velocity: sum w_i W_i / sum w_i with the consistent
+    weights w_i = int N_i r dr of a uniform pressure. Linear W = c r on r <= a gives the exact
+    disc mean int c r r dr / int r dr = 2 c a / 3; a uniform W gives W; the load's power is
+    F times it; on the whole plate it is the momentum mean of masses m_i = int N_i r dr."""
+    R = np.linspace(0.0, 0.143, 51)
+    a = R[9]
+    assert pn.conoid_mean_velocity(R, np.full(51, 37.0), a) == pytest.approx(37.0, rel=1e-12)
+    c = 2.0e3
+    assert pn.conoid_mean_velocity(R, c * R, a) == pytest.approx(2.0 * c * a / 3.0, rel=1e-12)
+    a_mid = 0.5 * (R[9] + R[10])  # inside a segment: the exact integral still
+    assert pn.conoid_mean_velocity(R, c * R, a_mid) == pytest.approx(
+        2.0 * c * a_mid / 3.0, rel=1e-12
+    )
+    W = 50.0 + 30.0 * np.sin(R / 0.01)  # a ringing plate
+    f = np.zeros((51, 2))
+    pn.conoid_load(R, 1e5, a_mid, f)
+    power = float(f[:, 1] @ W) * 2.0 * math.pi
+    assert power == pytest.approx(1e5 * pn.conoid_mean_velocity(R, W, a_mid), rel=1e-12)
+    dr = R[1]
+    m = np.array([dr * (R[i] / 2.0 + dr / 6.0) if i < 50 else 0.0 for i in range(51)])
+    m[1:] += np.array([dr * (R[i] / 2.0 - dr / 6.0) for i in range(1, 51)])  # int N_i r dr
+    assert pn.conoid_mean_velocity(R, W, 1.0) == pytest.approx(float(m @ W / m.sum()), rel=1e-12)
+    assert pn.conoid_mean_velocity(R, W, 0.0) == W[0]
+
+
 def test_momentum_consistent_flux_factor():
     """c_f = 1 in dwell on a fixed target: impulse on the target = rod momentum lost (0.5 %);
     Tate's c_f = 1/2 passes less."""
