@@ -176,16 +176,17 @@ def directed_search(
     stored: dict[str, float],
     base: Rows,
     sweeps: dict[str, dict[str, Rows]],
-    solve_value: Callable[[dict[str, float]], tuple[float | None, bool]],
+    solve: Callable[[dict[str, float]], Rows],
     dims: int = SEARCH_DIMS,
     popsize: int = SEARCH_POP,
     maxiter: int = SEARCH_ITER,
 ) -> dict[str, Any]:
     """Search the row's band alone over the ``dims`` parameters that moved it most.
 
-    ``solve_value(values)`` returns the row's value and whether its mesh stayed valid. The
-    parameters that helped but are not searched sit at their helpful end; the rest are stored.
-    Returns the best value, its distance, the parameters searched and those at a range end.
+    ``solve(values)`` returns the scalar rows of the row's set-up. The parameters that helped
+    but are not searched sit at their helpful end; the rest are stored. Returns the best value,
+    its distance, the parameters searched and those at a range end, and the set-up's other
+    rows at that point (``others_at_best``: what the row's own best costs them).
     """
     ranked = movers(quantity, base, sweeps)
     names = [n for g, n, e in ranked[:dims] if g > 0] or [n for g, n, e in ranked[:dims]]
@@ -195,7 +196,7 @@ def directed_search(
             lo, hi = bounds_of(name)
             fixed[name] = lo if end == "min" else hi
     band = base[quantity]["band"]
-    trace: list[tuple[float, dict[str, float], float | None]] = []
+    trace: list[tuple[float, dict[str, float], float | None, Rows]] = []
 
     def values_at(z) -> dict[str, float]:
         v = dict(fixed)
@@ -206,16 +207,17 @@ def directed_search(
 
     def objective(z) -> float:
         v = values_at(z)
-        value, valid = solve_value(v)
+        rows = solve(v)
+        value, valid = rows[quantity]["value"], rows[quantity]["valid"]
         d = band_distance(quantity, value, band) if valid else math.inf
-        trace.append((d, v, value))
+        trace.append((d, v, value, rows))
         return d if math.isfinite(d) else 1e6
 
     differential_evolution(
         objective, [(0.0, 1.0)] * len(names), seed=SEED, popsize=popsize, maxiter=maxiter,
         tol=0.0, polish=False, init="sobol",
     )  # fmt: skip
-    d, v, value = min(trace, key=lambda t: t[0])
+    d, v, value, rows = min(trace, key=lambda t: t[0])
     at_end = []
     for name in names:
         lo, hi = bounds_of(name)
@@ -232,6 +234,11 @@ def directed_search(
         "in_band": d == 0.0,
         "best_values": {n: v[n] for n in names},
         "at_range_end": at_end,
+        "others_at_best": {
+            q: {"value": r["value"], "in_band": band_distance(q, r["value"], r["band"]) == 0.0}
+            for q, r in rows.items()
+            if q != quantity
+        },
     }
 
 
@@ -282,9 +289,8 @@ def study(stored: dict[str, float], workers: int = 1) -> dict[str, Any]:
         if d0 > 0.0:
             setup = base[q]["setup"]
 
-            def one(values: dict[str, float], q=q, setup=setup) -> tuple[float | None, bool]:
-                r = solve_rows(values, (setup,))[q]
-                return r["value"], r["valid"]
+            def one(values: dict[str, float], setup=setup) -> Rows:
+                return solve_rows(values, (setup,))
 
             entry["directed"] = directed_search(q, stored, base, sweeps, one)
         record["rows"][q] = entry

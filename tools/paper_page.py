@@ -194,13 +194,16 @@ def reach_section() -> str:
         "others stored, and for a row out of its band the closest a search for that row alone "
         "came (differential evolution over the four parameters that moved it most, the rest at "
         "their helpful end). A row the search for it alone cannot bring in is out of reach of "
-        "the joint calibration as far as these solves show. The free-standing rows are read "
+        "the joint calibration as far as these solves show; the last column counts the rows of "
+        "the same set-up still in band at that row's best point (their values are in the "
+        "record). The free-standing rows are read "
         "over 3 ms, as the armour stage reads them: 3000 us means no real peak (a BFD falling "
         "by 5 % within 500 us) before then.",
         "",
         "| quantity | band | stored | lowest (one at a time) | highest (one at a time) "
-        "| own search: best | in band | parameters at a range end |",
-        "|---|---|---|---|---|---|---|---|",
+        "| own search: best | in band | parameters at a range end "
+        "| its set-up's other rows in band there |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for q, r in rec["rows"].items():
         lo, hi = r.get("lowest", {}), r.get("highest", {})
@@ -208,11 +211,15 @@ def reach_section() -> str:
         best = _fmt(d["best_value"]) if d else "-"
         inb = ("yes" if d["in_band"] else "NO") if d else "yes (stored)"
         ends = ", ".join(d["at_range_end"]) if d else ""
+        others = (d or {}).get("others_at_best")
+        inside = [k for k, o in (others or {}).items() if o["in_band"]]
+        cost = f"{len(inside)} of {len(others)}" if others else ""
+        cost += (": " + ", ".join(inside)) if inside else ""
         lines.append(
             f"| `{q}` | {_fmt(r['band'])} | {_fmt(r['stored'])} "
             f"| {_fmt(lo.get('value'))} ({lo.get('parameter', '-')} {lo.get('end', '')}) "
             f"| {_fmt(hi.get('value'))} ({hi.get('parameter', '-')} {hi.get('end', '')}) "
-            f"| {best} | {inb} | {ends} |"
+            f"| {best} | {inb} | {ends} | {cost} |"
         )
     lines += ["", "The stage-III order row is its smaller onset margin in us (band 0 to inf).", ""]
     return "\n".join(lines)

@@ -110,17 +110,19 @@ def test_movers_rank_parameters_by_how_much_their_better_end_closes_the_gap(swee
 def test_directed_search_ends_at_the_corner_when_the_band_is_out_of_reach(sweeps):
     base, sw = sweeps
 
-    def value(v):
-        return fake_rows(v)["max_compression_mm"]["value"], True
-
     out = cr.directed_search(
-        "max_compression_mm", STORED, base, sw, value, dims=2, popsize=6, maxiter=40
+        "max_compression_mm", STORED, base, sw, fake_rows, dims=2, popsize=6, maxiter=40
     )
     assert out["searched"] == ["muscle_g_pa", "lung_k0_pa"]
     assert not out["in_band"]
     # the closest approach is the box's corner, G and K0 at their maxima: 10 - 4 - 2 = 4 mm
     assert out["best_value"] == pytest.approx(4.0, abs=0.05)
     assert sorted(out["at_range_end"]) == ["lung_k0_pa=max", "muscle_g_pa=max"]
+    # what the row's best costs the set-up's other rows: the heart row there, unchanged
+    heart = 90.0 + 5.0 * _u("heart_curve_scale", STORED["heart_curve_scale"])
+    assert out["others_at_best"] == {
+        "heart_stress_attenuation_pct": {"value": pytest.approx(heart), "in_band": False}
+    }
 
 
 def test_directed_search_finds_a_band_the_box_contains(sweeps):
@@ -137,7 +139,9 @@ def test_directed_search_finds_a_band_the_box_contains(sweeps):
 
     b = solve(STORED, ())
     s = cr.one_at_a_time(STORED, solve, b, NAMES)
-    out = cr.directed_search("max_compression_mm", STORED, b, s, value, dims=2, maxiter=10)
+    out = cr.directed_search(
+        "max_compression_mm", STORED, b, s, lambda v: solve(v, ()), dims=2, maxiter=10
+    )
     assert out["in_band"]
     assert 0.854 <= out["best_value"] <= 1.586
 
@@ -145,10 +149,12 @@ def test_directed_search_finds_a_band_the_box_contains(sweeps):
 def test_a_tangled_reading_is_never_in_band(sweeps):
     base, sw = sweeps
 
-    def value(v):
-        return 1.2, False  # in the band by value, but from a tangled mesh
+    def tangled(v):  # in the band by value, but read from a tangled mesh
+        rows = fake_rows(v)
+        rows["max_compression_mm"].update(value=1.2, valid=False)
+        return rows
 
-    out = cr.directed_search("max_compression_mm", STORED, base, sw, value, dims=1, maxiter=1)
+    out = cr.directed_search("max_compression_mm", STORED, base, sw, tangled, dims=1, maxiter=1)
     assert not out["in_band"]
     assert out["best_distance"] == math.inf
 
