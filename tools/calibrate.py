@@ -54,7 +54,7 @@ from calibration_common import (
     run,
     stored_value,
 )
-from calibration_reach import RECORD, json_ready, study, write_record
+from calibration_reach import RECORD, study, write_record
 from calibration_tissue import (
     INDENT_TARGET_MM,
     TRIES,
@@ -143,7 +143,7 @@ def main() -> None:
     if args.stage == "reach":
         record = study(values)
         write_record(record)
-        print(json.dumps(json_ready(record), indent=1))
+        print(RECORD.read_text())
         print(f"wrote {RECORD.relative_to(ROOT)}", file=sys.stderr)
         return
     blocked = ""

@@ -48,6 +48,7 @@ from calibration_armour import FREE_T_END_US, PEAK_DROP, PEAK_DROP_US
 from calibration_common import ALL, ARMOUR, FILLING, ROOT, SEED, TISSUE, bounds_of, run
 from scipy.optimize import differential_evolution
 
+from solver.outputs.json_safe import json_clean
 from solver.outputs.paper_compare import compare_with_paper
 
 RECORD = ROOT / "docs" / "calibration_reach.json"
@@ -297,18 +298,5 @@ def study(stored: dict[str, float], workers: int = 1) -> dict[str, Any]:
     return record
 
 
-def json_ready(x: Any) -> Any:
-    """``x`` with numpy scalars as Python numbers and non-finite floats as None (RFC 8259)."""
-    if isinstance(x, dict):
-        return {k: json_ready(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [json_ready(v) for v in x]
-    if isinstance(x, np.generic):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
-
-
 def write_record(record: dict[str, Any]) -> None:
-    RECORD.write_text(json.dumps(json_ready(record), indent=1) + "\n")
+    RECORD.write_text(json.dumps(json_clean(record), indent=1) + "\n")

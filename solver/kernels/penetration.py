@@ -221,19 +221,25 @@ def conoid_load(R, force, a, f):
         return 0.0
     p = force / (math.pi * a_eff * a_eff)
     for e in range(n - 1):
-        ri = R[e]
-        rj = R[e + 1]
-        if ri >= a_eff:
+        if R[e] >= a_eff:
             break
-        dr = rj - ri
+        dr, ni, nj = _segment_disc_moments(R[e], R[e + 1], a_eff)
         if dr <= 0.0:
             continue
-        b = min(rj, a_eff)
-        q2 = 0.5 * (b * b - ri * ri)
-        q3 = (b * b * b - ri * ri * ri) / 3.0
-        f[e, 1] += p * (rj * q2 - q3) / dr
-        f[e + 1, 1] += p * (q3 - ri * q2) / dr
+        f[e, 1] += p * ni / dr
+        f[e + 1, 1] += p * nj / dr
     return p
+
+
+@numba.njit(cache=True, nogil=True)
+def _segment_disc_moments(ri, rj, a):
+    """``(dr, dr int_ri^b N_i r dr, dr int_ri^b N_j r dr)`` of the linear segment [ri, rj] cut
+    at ``b = min(rj, a)``: the consistent shares of a uniform load on r <= a, times dr."""
+    dr = rj - ri
+    b = min(rj, a)
+    q2 = 0.5 * (b * b - ri * ri)
+    q3 = (b * b * b - ri * ri * ri) / 3.0
+    return dr, rj * q2 - q3, q3 - ri * q2
 
 
 @numba.njit(cache=True, nogil=True)
@@ -253,18 +259,13 @@ def conoid_mean_velocity(R, W, a):
     num = 0.0
     den = 0.0
     for e in range(n - 1):
-        ri = R[e]
-        rj = R[e + 1]
-        if ri >= a_eff:
+        if R[e] >= a_eff:
             break
-        dr = rj - ri
+        dr, ni, nj = _segment_disc_moments(R[e], R[e + 1], a_eff)
         if dr <= 0.0:
             continue
-        b = min(rj, a_eff)
-        q2 = 0.5 * (b * b - ri * ri)
-        q3 = (b * b * b - ri * ri * ri) / 3.0
-        wi = (rj * q2 - q3) / dr
-        wj = (q3 - ri * q2) / dr
+        wi = ni / dr
+        wj = nj / dr
         num += wi * W[e] + wj * W[e + 1]
         den += wi + wj
     return num / den if den > 0.0 else W[0]

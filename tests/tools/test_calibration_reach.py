@@ -8,6 +8,7 @@ approach to a band it cannot reach is at the corner of the searched box.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -159,8 +160,14 @@ def test_a_tangled_reading_is_never_in_band(sweeps):
     assert out["best_distance"] == math.inf
 
 
-def test_the_record_is_strict_json():
-    rec = cr.json_ready({"band": [0.0, math.inf], "x": float("nan"), "n": [1, 2.5]})
+def test_the_record_is_strict_json(tmp_path, monkeypatch):
+    monkeypatch.setattr(cr, "RECORD", tmp_path / "reach.json")
+    cr.write_record({"band": [0.0, math.inf], "x": float("nan"), "n": [1, np.float64(2.5)]})
+
+    def refuse(name):
+        raise ValueError(name)  # NaN / Infinity are not JSON (RFC 8259)
+
+    rec = json.loads(cr.RECORD.read_text(), parse_constant=refuse)
     assert rec == {"band": [0.0, None], "x": None, "n": [1, 2.5]}
 
 
