@@ -4,13 +4,14 @@ Each shot is modelled axisymmetric about its own impact point (the re-centring
 approximation). What carries over is mapped by distance from the earlier impact points:
 
 - the laminate's permanent deflection and ply-failure map live on a Cartesian grid over the
-  insert's face (``InsertMemory``). After a shot, its final back-face deflection W(rho) and
-  damage D(rho) are written onto the grid cells within the laminate's radius of that shot's
-  point (damage as the maximum of old and new: ply failure is irreversible). Before the next
-  shot, the grid is averaged around circles about the new point to give the axisymmetric
-  profiles w(r) and d(r) it starts from: the laminate is rebuilt stress-free in its dented
-  shape with its damage map, and the body surface is taken to conform to the dent (the straps
-  press the insert on; soft tissue relaxes in the minutes between shots) [A];
+  insert's face (``InsertMemory``). After a shot, its permanent set W(rho) (the stress-free
+  meridian of its draw-in slip, ``unloaded_meridian_w``) and damage D(rho) are written onto the
+  grid cells within the laminate's radius of that shot's point (damage as the maximum of old and
+  new: ply failure is irreversible). Before the next shot, the grid is averaged around circles
+  about the new point to give the axisymmetric profiles w(r) and d(r) it starts from: the
+  laminate is rebuilt stress-free in its dented shape with its damage map, and the body surface
+  is taken to conform to the dent (the straps press the insert on; soft tissue relaxes in the
+  minutes between shots) [A];
 - the ceramic's damage by tile: the strike face is a grid of square tiles of ``tile_mm`` with
   the first impact at a tile's centre [A]. A shot on a tile that was hit meets comminuted
   ceramic: the target resistance falls by the material's ``comminuted_resistance_factor``
@@ -196,14 +197,41 @@ def prepare_shot(
     return log
 
 
+def unloaded_meridian_w(x_ref: np.ndarray, seg_state: np.ndarray) -> np.ndarray:
+    """Axial positions W (m) of the laminate's stress-free meridian after a shot.
+
+    Each segment keeps its reference radial extent ``dR`` and takes its reference length
+    lengthened by the draw-in slip, ``L = L0 (1 + slip_s)``: the meridional strain compatible
+    with zero elastic strain. Its rise is ``|dW| = sqrt(L^2 - dR^2)``, on the side of its
+    reference slope (into the body where the reference is flat: the bulge). The edge node keeps
+    its reference position and W is summed inwards. The hoop slip is left out: a hoop lengthened
+    by slip and held at its radius would be in compression, which the tension-only hoop does not
+    carry (PHYSICS.md 2.2) [A]. This is the permanent set, the part of the deflection that does
+    not spring back, up to the residual stresses between slipped and unslipped rings [A].
+    """
+    d_r = np.diff(x_ref[:, 0])
+    d_w0 = np.diff(x_ref[:, 1])
+    length = seg_state[:, pk.S_L0] * (1.0 + seg_state[:, pk.S_SLIP_S])
+    rise = np.sqrt(np.maximum(length * length - d_r * d_r, 0.0))
+    d_w = np.where(d_w0 > 0.0, rise, -rise)
+    w = np.empty(x_ref.shape[0])
+    w[-1] = x_ref[-1, 1]
+    w[:-1] = w[-1] - np.cumsum(d_w[::-1])[::-1]
+    return w
+
+
 def finish_shot(
     model: Any, raw: dict[str, Any], memory: InsertMemory, centre: tuple[float, float]
 ) -> None:
-    """Record the shot's final deflection (from the flat insert) and damage on the grid.
+    """Record the shot's permanent set (from the flat insert) and damage on the grid.
 
-    The permanent set is taken as the final deflection into the body, clipped at zero: the
-    free edge's lift away from the body at t_end is elastic, and the straps press it back
-    between shots [A].
+    The permanent set is the laminate's stress-free meridian after the shot
+    (``unloaded_meridian_w``: its draw-in slip), clipped at zero into the body. It is not the
+    deflection at t_end: a window that ends while the laminate is still loaded (600 us) would
+    rebuild elastic deflection as a stress-free dent (2026-12-18: a 5.8 mm "dent" that sprang
+    back to nothing by 1600 us crushed the muscle under the next shot). Between shots the straps
+    press the insert back onto the body [A].
     """
-    w_total = np.maximum(raw["plate_x"][:, 1] - model.info["flat_w0"], 0.0)
+    w_set = unloaded_meridian_w(model.px0, raw["plate_state"]) - model.info["flat_w0"]
+    w_total = np.maximum(w_set, 0.0)
     memory.record(centre, model.plate.r0, w_total, raw["plate_state"][:, pk.S_DMG])

@@ -38,12 +38,16 @@ from calibration_armour import (
     BFD_TARGET_MM,
     BFD_TIME_US,
     calibrate_armour,
+    free_standing_peak,
+    in_bands_on_both_meshes,
     membrane_modulus,
+    sequence_runs,
     thorax_converges,
 )
 from calibration_common import (
     ALL,
     ARMOUR,
+    FINE_MESH,
     PRESETS,
     ROOT,
     SEED,
@@ -73,8 +77,20 @@ def table(values: dict[str, float]) -> list[dict]:
     return compare_with_paper(**{s: run(s, values).summary for s in SPEC_FILES})
 
 
-def write(values: dict[str, float], stage_of: dict[str, str], rows: list[dict]) -> list[Path]:
-    """Write values and ``calibrated`` records into the preset files."""
+PROVISIONAL = (
+    " Provisional value from a first sweep of the free-standing BFD (issue 2); calibration "
+    "against paper_targets.json is issue 4."
+)
+
+
+def write(
+    values: dict[str, float],
+    stage_of: dict[str, str],
+    rows: list[dict],
+    checks: dict[str, dict] | None = None,
+) -> list[Path]:
+    """Write values and ``calibrated`` records into the preset files; ``checks[stage]`` (the
+    constraints a stage's value was accepted under, as measured) goes into its records."""
     result = {r["quantity"]: r["value"] for r in rows}
     targets = {
         "armour": f"free-standing BFD peak {BFD_TARGET_MM} mm (mean-normalised reading; "
@@ -103,7 +119,8 @@ def write(values: dict[str, float], stage_of: dict[str, str], rows: list[dict]) 
         for k, p, pa in [(kind, preset, path), *TIES.get(name, [])]:
             data = files.setdefault((k, p), presets.load(k, p))
             e = _entry(data, pa)
-            e["value"] = float(f"{value:.6g}")
+            e["value"] = float(value)  # full precision: the record must reproduce
+            e["source"] = e["source"].replace(PROVISIONAL, "")
             e["calibrated"] = {
                 "stage": stage,
                 "target": targets[stage],
@@ -113,6 +130,8 @@ def write(values: dict[str, float], stage_of: dict[str, str], rows: list[dict]) 
                 "method": method[stage] + "; tools/calibrate.py",
                 "date": date.today().isoformat(),
             }
+            if checks and stage in checks:
+                e["calibrated"]["checks"] = checks[stage]
             if (k, p, pa) != (kind, preset, path):
                 e["calibrated"]["note"] = f"tied to {preset}:{path}"
     out = []
@@ -136,6 +155,7 @@ def main() -> None:
     args = ap.parse_args()
     values = {n: stored_value(n) for n in ALL}
     stage_of: dict[str, str] = {}
+    checks: dict[str, dict] = {}
     if args.resume:
         for stage, found in json.loads(Path(args.resume).read_text()).items():
             values.update(found)
@@ -151,14 +171,27 @@ def main() -> None:
         candidates = calibrate_armour(args.maxiter, {n: values[n] for n in ARMOUR}, args.workers)
         # the thorax's mesh convergence is a constraint: the best candidate that keeps it
         found = candidates[0][0]
-        blocked = "no armour candidate keeps the thorax's mesh convergence"
+        blocked = (
+            "no in-band armour candidate keeps the thorax's mesh convergence and the "
+            "five-shot group running"
+        )
         for k, (cand, misfit) in enumerate(candidates[:ARMOUR_TRIES]):
-            if misfit > 1.0:
-                break
+            if not in_bands_on_both_meshes({**values, **cand}):
+                continue
             conv = thorax_converges({**values, **cand})
-            log(f"armour candidate {k}", {**cand, "misfit": misfit, "thorax": conv})
-            if conv["ok"]:
+            group = sequence_runs({**values, **cand}) if conv["ok"] else {"ok": False}
+            log(f"armour candidate {k}", {**cand, "misfit": misfit, "thorax": conv, "group": group})
+            if conv["ok"] and group["ok"]:
                 found, blocked = cand, ""
+                checks["armour"] = {
+                    "candidate_rank": k,
+                    "misfit": misfit,
+                    "free_standing_mesh_scale_0.5": free_standing_peak(
+                        {**values, **cand}, FINE_MESH
+                    ),
+                    "thorax_mesh_1_vs_0.5": conv,
+                    "five_shot_group": group,
+                }
                 break
         values.update(found)
         stage_of.update(dict.fromkeys(found, "armour"))
@@ -191,7 +224,7 @@ def main() -> None:
         print("not written: the paper's thorax fails at mesh_scale 0.5 with these values",
               file=sys.stderr)  # fmt: skip
     elif args.write and stage_of:
-        for f in write({n: values[n] for n in stage_of}, stage_of, rows):
+        for f in write({n: values[n] for n in stage_of}, stage_of, rows, checks):
             print(f"wrote {f.relative_to(ROOT)}", file=sys.stderr)
 
 

@@ -14,9 +14,11 @@ the stored values (``x0``). The free-standing runs go to 3 ms and the peak must 
 maximum there with the BFD falling by 5 % within 500 us after it (``free_standing_peak``):
 with the draw-in flow stress at its 5 MPa bound the BFD still rises at 3 ms, its hinge
 crossing the insert at about sqrt(T / m_areal) = 37 m/s, and a wiggle on that plateau was
-the 2026-12-13 "peak". The final population's candidates, best first, must keep the
-paper's thorax mesh-converged (BFD peak and maximum compression within 2 % between mesh 1
-and 0.5, ``thorax_converges``); when none of the first ``ARMOUR_TRIES`` does, ``--write``
+the 2026-12-13 "peak". The final population's candidates, best first, that
+meet both bands on both meshes (``in_bands_on_both_meshes``) must keep the paper's thorax
+mesh-converged (BFD peak and maximum compression within 2 % between mesh 1
+and 0.5, ``thorax_converges``) and keep the shipped five-shot group running
+(``sequence_runs``); when none of the first ``ARMOUR_TRIES`` does, ``--write``
 writes nothing. Constraints (penalties): the effective membrane modulus stays in its 0.5-5 GPa range (PHYSICS.md 6), and the draw-in flow stress stays below
 the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from draw-in slip and not from
 broken plies (the free-standing-only finding of 2026-12-13: a failure-driven optimum gave a
@@ -26,13 +28,27 @@ trends are checked afterwards (``check``).
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
 import numpy as np
-from calibration_common import ARMOUR, FINE_MESH, SEED, TARGETS, from_unit, log, run, to_unit
+from calibration_common import (
+    ARMOUR,
+    FINE_MESH,
+    SEED,
+    SPECS,
+    TARGETS,
+    from_unit,
+    log,
+    overrides,
+    run,
+    to_unit,
+)
 from scipy.optimize import differential_evolution
 
+from solver import parse_spec, simulate
+from solver.errors import SolverError
 from solver.plate_mesh import effective_membrane_modulus
 
 BFD_RANGE_READING_MM = float(TARGETS["bfd"]["normalising_value_mm_derived"])
@@ -47,6 +63,11 @@ FREE_T_END_US = 3000.0
 PEAK_DROP = 0.05
 PEAK_DROP_US = 500.0
 ARMOUR_TRIES = 24  # armour candidates tried against the thorax's mesh convergence, best first
+# a candidate is tried only when both meshes put the peak and its time inside the paper's
+# bands (paper_targets.json bfd, PHYSICS.md 2.2): the bands are what the table asks for; the
+# misfit's 45 mm / 1100 us only orders the candidates
+PEAK_BAND_MM = tuple(float(x) for x in TARGETS["bfd"]["peak_band_mm"])
+TIME_BAND_US = (1000.0, 1300.0)  # solver/outputs/paper_compare.py, the test's 1100 +- 200 us
 CONVERGENCE_PCT = 2.0  # tests/verification/test_convergence.py: mesh 1 against 0.5
 
 
@@ -77,6 +98,20 @@ def free_standing_peak(v: dict[str, float], mesh_scale: float = 1.0) -> dict[str
     j = int(np.searchsorted(t, t[i] + PEAK_DROP_US))
     drop = float(1.0 - b[i:j].min() / b[i]) if j < len(b) and b[i] > 0 else 0.0
     return {"peak_mm": float(b[i]), "time_to_peak_us": float(t[i]), "drop": drop}
+
+
+def in_bands(s: dict[str, float]) -> bool:
+    """A free-standing reading inside both bands, with a real peak (the BFD springs back)."""
+    return (
+        PEAK_BAND_MM[0] <= s["peak_mm"] <= PEAK_BAND_MM[1]
+        and TIME_BAND_US[0] <= s["time_to_peak_us"] <= TIME_BAND_US[1]
+        and s["drop"] >= PEAK_DROP
+    )
+
+
+def in_bands_on_both_meshes(v: dict[str, float]) -> bool:
+    """``in_bands`` at mesh_scale 1 and ``FINE_MESH``."""
+    return all(in_bands(free_standing_peak(v, m)) for m in (1.0, FINE_MESH))
 
 
 def armour_misfit(s: dict[str, float]) -> float:
@@ -121,6 +156,41 @@ def calibrate_armour(maxiter: int, start: dict[str, float], workers: int = 1):
     log("armour objective", {"misfit": float(res.fun), "evaluations": int(res.nfev)})
     order = np.argsort(res.population_energies)
     return [(from_unit(names, res.population[i]), float(res.population_energies[i])) for i in order]
+
+
+SEQUENCE_SPEC = "paper_b1_five_shots.json"  # solver/data/paper_specs: the shipped group
+SEQUENCE_T_END_US = 600.0  # tests/solver/test_sequence_compaction.py reads the group to 600 us
+# (effects, mesh_scale, shots) the shipped group must run with: alone and with compaction's
+# defaults at mesh 1 (tests/solver/test_sequence_compaction.py), its first three shots with
+# compaction at FINE_MESH (the hidden-effect truth of tests/diagnosis/test_diagnosis_sequence.py)
+SEQUENCE_RUNS = (
+    ((), 1.0, 5),
+    (({"name": "compaction"},), 1.0, 5),
+    (({"name": "compaction"},), FINE_MESH, 3),
+)
+
+
+def sequence_runs(values: dict[str, float]) -> dict[str, Any]:
+    """The shipped five-shot group must run with the armour (``SEQUENCE_RUNS``): every shot's
+    BFD peak, or the first failure. A calibration that makes a shipped example fail is a
+    regression, not a calibration (2026-12-18: the in-band armours with a converged thorax
+    crushed the muscle under the group's second shot, 30 mm off the first on the next tile)."""
+    out: dict[str, Any] = {"ok": True}
+    for effects, mesh_scale, n_shots in SEQUENCE_RUNS:
+        spec = json.loads((SPECS / SEQUENCE_SPEC).read_text())
+        spec["shots"] = spec["shots"][:n_shots]
+        spec["effects"] = list(effects)
+        spec["solver"] = {
+            **spec.get("solver", {}), "t_end_us": SEQUENCE_T_END_US, "mesh_scale": mesh_scale,
+        }  # fmt: skip
+        key = f"{n_shots} shots, mesh {mesh_scale:g}" + (", compaction" if effects else "")
+        try:
+            with overrides(values):
+                r = simulate(parse_spec(spec))
+        except SolverError as exc:
+            return {**out, "ok": False, key: str(exc)}
+        out[key] = [s["bfd"]["peak_mm"] for s in r.summary["shots"]]
+    return out
 
 
 def thorax_converges(values: dict[str, float]) -> dict[str, Any]:

@@ -34,34 +34,50 @@ IMG = DOCS / "img"
 NOTES = """\
 ## Calibration status (issue 4)
 
-- The presets hold their provisional values. `tools/calibrate.py armour` (scipy differential
-  evolution, seed 1, every value inside its preset range) now runs the free-standing case to
-  3 ms and asks for a real peak: the maximum over 3 ms, with the BFD falling by 5 % within
-  500 us after it. The stored presets fail that: their BFD still rises at 3 ms (41.0 mm at
-  1600 us, 45.8 mm at 3000 us), because with the draw-in flow stress at its 5 MPa bound the
-  deformation spreads as a plastic hinge at about sqrt(T / m_areal) = 37 m/s and peaks only when
-  it reaches the frame; the earlier "optimum" (45.6 mm at 1097 us) was a wiggle on that plateau.
-  A peak near 1.1 ms needs a hinge near 130 m/s (draw-in stress about 60 MPa), and then the
-  rod must deliver more momentum: the interface's momentum flux factor c_f (now a preset
-  parameter, 0.5-1, stored 0.5) hands the laminate 772 J instead of 346 J at 1.
-- Run of 2026-12-14 (25 generations, 6,656 evaluations, misfit 0.43): free-standing BFD
-  44.4 mm at 1145 us with spring-back, filling indentation 65.0 mm (in band with the stored
-  filling G), the four trends kept, 3 of 11 rows in band (c_f 0.80, draw-in 47 MPa, hardening
-  1.3 GPa). It is not written: the stage also asks the paper's thorax to converge (BFD peak and
-  maximum compression within 2 % between mesh 1 and 0.5), and no in-band candidate does
-  (-4.3 % / +4.1 %, -4.3 % / -5.4 %; the best one trips the energy guard on the fine thorax at
-  1.34 ms). A wider exploratory search (24 in-band armours, before the insert-edge fix of the
-  same day) gave thorax compression
-  differences of -9 to +20 % between the meshes at nearly the same free-standing response:
-  the thorax's near-axis response, not the armour, is what does not converge. The filling
-  indentation is not mesh-converged either (stored presets: 75.2 mm at mesh 1, 201.2 mm at
-  0.5; the block's axis node runs ahead of a 25 mm BFD and on into the block), so its band
-  is not yet a test of the armour. The block's axis elements tangle (at mesh 1 the first
-  bow-tie and a node across the axis come between 400 and 500 us; the guard's one-point area
-  check does not see them). Untangled, with a filling G of 3 MPa or more, the block's surface
-  follows the plate and the indentation equals the BFD (17.3 mm at 3 MPa), so the band needs an
-  armour with about 60 mm of BFD on the block; the 65.0 mm of the run above came from the
-  tangled node (docs/SOLVER.md).
+- The armour stage is written (2026-12-18): `tools/calibrate.py armour --maxiter 25 --write`
+  (scipy differential evolution, seed 1, the 12 armour parameters on the unit cube of their
+  preset ranges, starting from the provisional values; 25 generations, 6,656 free-standing
+  solves on both meshes, about 5 minutes on one core, then the candidates' checks). The
+  values and their records (target, range, value, result, method and the checks below) are in
+  `type53_api.json`, `sic.json` and `uhmwpe.json`; the filling and the tissues keep their
+  provisional values. The free-standing case is read over 3 ms and its peak counts only when
+  the BFD springs back (falls by 5 % within 500 us). A candidate is tried when both meshes put
+  the peak and its time inside their bands (the misfit to 45 mm and 1100 us only orders
+  them), and written when the paper's thorax converges (BFD peak and maximum compression
+  within 2 % between mesh 1 and 0.5) and the shipped five-shot group runs (alone and with
+  compaction at mesh 1, three shots at mesh 0.5). Of the final population's 60 best, 40 are in
+  band on both meshes; the three best of them (44.1 mm at 1035 us, misfit 1.20, and the next
+  two) miss the thorax's compression by +10.3, +17.1 and -15.9 %, and the fourth is written:
+  - insert alone 45.0 mm at 1176 us (mesh 0.5: 42.2 mm at 1163 us), the BFD falling by 8.8 %
+    within 500 us after the peak;
+  - thorax BFD 10.32 / 10.21 mm and compression 7.86 / 7.82 mm at mesh 1 / 0.5 (+1.1 %,
+    +0.5 %); VClocal,max 20.4 / 21.9 m/s (-6.8 %; the provisional armour's 29.5 / 41.6);
+  - the five-shot group: second to fifth shots 18.5-24.0 mm (the tiles' edges cut their
+    conoids to 20.5 mm), 17.4-20.6 mm with compaction;
+  - the four trends kept (ribs as muscle cut the lung's positive peak by 46.5 %, the paper
+    64 %); 2 of 11 rows in band (the provisional presets: 1);
+  - values (range): Y_p 2.41 GPa (1-2.5), c_f 0.713 (0.5-1), residual rod 0.0117 (0.01-0.3),
+    conoid 65.8 deg (60-70), crack speed 3092 m/s (2000-8000), draw-in 25.1 MPa (5-200),
+    hardening 1.20 GPa (0-2), bending factor 0.0319 (0.01-1), G12 0.211 GPa (0.19-2),
+    E1 = E2 40.9 GPa (25-55), G13 1.83 GPa (0.05-2), failure strain 3.32 % (2-4); E_m
+    1.64 GPa (0.5-5). Y_p, the residual fraction and G13 sit near a bound.
+  The fine mesh's time to peak lies on a plateau: the same values rounded to 6 digits put it
+  at 1362 us (42.1 mm), so `--write` keeps full precision. The written armour crushed the
+  muscle under the group's second shot until the dent a shot leaves was fixed the same day
+  (docs/SOLVER.md): the memory had rebuilt the still-loaded laminate at 600 us as a 5.8 mm
+  stress-free dent. compaction's default permanent set was recalibrated with it
+  (`tools/calibrate_compaction.py`: 0.0063 -> 0.0039).
+- The filling block is not calibrated: its axis elements tangle (20 corners from 360 us with
+  the calibrated armour; the 44.1 mm indentation is the tangled node's, the BFD on the block
+  13.8 mm), and the guard's one-point area check does not see a bow-tie. Untangled, with a
+  filling G of 3 MPa or more, the block's surface follows the plate and the indentation
+  equals the BFD (17.3 mm at 3 MPa with the provisional armour), so the band needs an armour
+  with about 60 mm of BFD on the block (docs/SOLVER.md). The tissue stage is not written:
+  the thorax rows are out of reach inside the ranges (below).
+- The provisional armour (draw-in flow stress at its 5 MPa bound) did not peak: its BFD still
+  rose at 3 ms (41.0 mm at 1600 us, 45.8 mm at 3000 us), the deformation spreading as a
+  plastic hinge at about sqrt(T / m_areal) = 37 m/s. A peak near 1.1 ms needs a faster hinge
+  (draw-in tens of MPa) and more momentum from the rod (the momentum flux factor c_f).
 - BFD reading: the paper does not state the BFD peak. Its RMSE 0.427 mm and NRMSE 1.15 % give a
   normalising value of 37.1 mm, the peak if NRMSE was range-normalised; a mean-normalised NRMSE
   puts the peak at about 45-55 mm. The calibration aims at the mean-normalised reading's low end
@@ -70,28 +86,30 @@ NOTES = """\
 - Set-ups: the BFD curves are read as the insert alone in a frame (3D-DIC needs a view of the
   back face), the indentation as the insert on a block of filling, the organ responses as the
   insert on the thorax (`solver/data/paper_targets.json`, `configurations`).
-- What the preset ranges can reach (`tools/calibrate.py reach`, the table below; mesh 1,
-  2026-12-18). Searched one row at a time, four rows come inside their bands: the
-  free-standing time to a real peak (1106 us), the time of the peak compression rate (82 us),
-  the sternum's back-to-front pressure ratio (41.4 %) and the stage-III order (right lung
-  18 us after the costal cartilage, heart after it). Each does so with parameters that put
-  other rows far out (the peak at 1106 us is 8.8 mm high), so they are candidates for the
-  joint calibration, not a calibration. Five rows stay out even searched alone:
-  - the muscle layer's maximum compression (best 3.51 mm against 0.85-1.59 mm, with the
-    muscle's G at 9.3 MPa of its 10 MPa bound), and with it VClocal,max (best 4.73 m/s
-    against 0.19-0.31) and the peak compression rate (best 67.5 m/s against 12.1-22.4). The
-    back face bulges into the thorax over about 20 mm of half-width (the laminate's profile at
-    100-300 us), and the 33.7 mm muscle layer flows aside under it: PHYSICS.md 2.3's crater.
-    A stiffer laminate in bending widens the bulge (compression 5.8 mm at bending factor 1)
-    but cuts the insert's own BFD (14.2 mm free-standing);
-  - the right lung's stress attenuation (best 97.0 % against 59.3-71.3 %): with G = 0 the
+- What the preset ranges can reach from the calibrated armour (`tools/calibrate.py reach`, the
+  table below; mesh 1, 2026-12-18, after the armour was written). Searched one row at a time,
+  only the sternum's back-to-front pressure ratio comes inside its band (43.4 %, with the
+  sternum ring's inner radius at its 20 mm bound), and then none of the thorax's other rows is
+  in band. The free-standing rows are in band as stored. The others stay out even searched
+  alone (with the provisional armour the time of the peak compression rate and the stage-III
+  order could be brought in; from the calibrated one they cannot):
+  - the muscle layer's maximum compression (best 4.14 mm against 0.85-1.59 mm), and with it
+    VClocal,max (best 2.58 m/s against 0.19-0.31) and the peak compression rate (best
+    74.9 m/s against 12.1-22.4), whose time stays at first engagement (best 16 us against
+    32-92). The back face bulges into the thorax over about 20 mm of half-width, and the
+    33.7 mm muscle layer flows aside under it: PHYSICS.md 2.3's crater. With the provisional
+    armour the muscle's G at its 10 MPa bound left 3.5 mm; a stiffer laminate in bending
+    widens the bulge but cuts the insert's own BFD;
+  - the stage-III order: the heart's onset comes before the right lung's (margin -45 us
+    stored, -10 us at best, with the lung's K0 at its 5 MPa bound);
+  - the right lung's stress attenuation (best 97.6 % against 59.3-71.3 %): with G = 0 the
     lung's equivalent stress is its tensor viscosity's, and at the viscosity's 10 Pa s bound
-    its peak is still 3 % of the rib's;
-  - the heart's stress attenuation (best 98.3 % against 76.2-88.2 %): no parameter in range
+    its peak is still 2-3 % of the rib's;
+  - the heart's stress attenuation (best 98.4 % against 76.2-88.2 %): no parameter in range
     moves it by more than 1 point;
-  - the filling indentation: an untangled block reads at most 23.4 mm (filling G 1.3 MPa;
-    readings from softer, tangled fillings do not count), against 52.7-66.1 mm. The armour's
-    BFD on the block would have to be near 60 mm.
+  - the filling indentation: an untangled block reads at most 19.4 mm (readings from softer,
+    tangled fillings do not count), against 52.7-66.1 mm. The armour's BFD on the block would
+    have to be near 60 mm.
 - `tests/solver/test_paper_bands.py` keeps the rows inside their bands inside them and holds the
   others at the numbers above.
 """

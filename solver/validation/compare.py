@@ -12,12 +12,12 @@ III [31, 72), IV [72, t_end].
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ..outputs.json_safe import json_clean
 from ..result import Histories
 from .channelset import Channel, ChannelSet
 from .errors import ComparisonError
@@ -210,17 +210,4 @@ def compare(
             "trigger_offset": "estimated lag of the model behind the test; reported, not applied",
         },
     }
-    return json_safe(report)
-
-
-def json_safe(value: Any) -> Any:
-    """The report with NaN and infinities as None and numpy scalars as Python numbers."""
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_safe(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+    return json_clean(report)

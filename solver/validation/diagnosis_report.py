@@ -30,8 +30,9 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..effects import catalog
+from ..outputs.json_safe import json_clean
 from ..result import Histories
-from .compare import STAGE_WINDOWS_US, json_safe, prepare_channel
+from .compare import STAGE_WINDOWS_US, prepare_channel
 from .diagnosis_fit import FitState, off_u, to_params, to_u, uncertainty
 from .diagnosis_likelihood import BIC_SIGNIFICANT, BIC_TIE
 from .diagnosis_sequence import transformed
@@ -460,7 +461,7 @@ def build_report(state, measurement) -> dict[str, Any]:
         "mesh_error_rms": {c: state._errors[c].mesh_rms for c in state.channels},
     }
     sequence = {"shots": state.shots} if state.shots is not None else {}  # shot<k>.<channel>
-    return json_safe({
+    return json_clean({
         **sequence,
         "significant": significant,
         "verdict": verdict,

@@ -15,25 +15,22 @@ import pytest
 from solver.outputs.paper_compare import compare_with_paper
 from solver.paper import paper_summaries
 
-INSIDE_BANDS = ("bfd_peak_mm",)
-# The presets hold their provisional values: the joint calibration of tools/calibrate.py (seed 1,
-# 2026-12-13) meets the free-standing and filling-block bands, but its laminate and projectile
-# invert the axis muscle element of the paper's thorax at mesh_scale 0.5, which fails
-# tests/verification/test_convergence.py, so it was not written (see the issue-4 report). These
-# are the rows' numbers with the provisional values: the value and the absolute floor of its
-# tolerance (2026-12-18, with the riding rod meeting the conoid's mean velocity). docs/PAPER.md
-# says which mechanism keeps each one out of its band, and what the ranges can reach
-# (tools/calibrate.py reach).
+INSIDE_BANDS = ("bfd_peak_mm", "bfd_time_to_peak_us")
+# The armour stage of tools/calibrate.py is written (seed 1, 2026-12-18: projectile, strike face
+# and laminate; the records are in the preset files): the insert alone peaks at 45.0 mm at
+# 1176 us and springs back, on both meshes. The filling and tissue parameters keep their
+# provisional values. These are the other rows' numbers with those presets: the value and the
+# absolute floor of its tolerance. docs/PAPER.md says which mechanism keeps each one out of its
+# band, and what the ranges can reach (tools/calibrate.py reach).
 BEST_FIT: dict[str, tuple[float, float]] = {
-    "bfd_time_to_peak_us": (1600.0, 20.0),
-    "filling_indentation_mm": (75.22, 5.0),
-    "vc_local_max_m_s": (29.46, 0.5),
-    "max_compression_mm": (9.791, 0.5),
-    "max_compression_velocity_m_s": (122.7, 5.0),
-    "time_of_max_velocity_us": (208.0, 5.0),
-    "sternum_back_to_front_pressure_pct": (14.32, 1.5),
-    "right_lung_stress_attenuation_pct": (99.75, 1.0),
-    "heart_stress_attenuation_pct": (98.81, 1.0),
+    "filling_indentation_mm": (44.07, 5.0),
+    "vc_local_max_m_s": (20.37, 0.5),
+    "max_compression_mm": (7.862, 0.5),
+    "max_compression_velocity_m_s": (178.6, 5.0),
+    "time_of_max_velocity_us": (15.0, 5.0),
+    "sternum_back_to_front_pressure_pct": (20.01, 1.5),
+    "right_lung_stress_attenuation_pct": (99.69, 1.0),
+    "heart_stress_attenuation_pct": (98.80, 1.0),
 }
 REL_TOL = 0.05
 
