@@ -38,9 +38,8 @@ from calibration_armour import (
     BFD_TARGET_MM,
     BFD_TIME_US,
     calibrate_armour,
-    free_standing_peak,
-    in_bands_on_both_meshes,
     membrane_modulus,
+    readings_in_bands,
     sequence_runs,
     thorax_converges,
 )
@@ -176,7 +175,8 @@ def main() -> None:
             "five-shot group running"
         )
         for k, (cand, misfit) in enumerate(candidates[:ARMOUR_TRIES]):
-            if not in_bands_on_both_meshes({**values, **cand}):
+            readings = readings_in_bands({**values, **cand})
+            if readings is None:
                 continue
             conv = thorax_converges({**values, **cand})
             group = sequence_runs({**values, **cand}) if conv["ok"] else {"ok": False}
@@ -186,9 +186,7 @@ def main() -> None:
                 checks["armour"] = {
                     "candidate_rank": k,
                     "misfit": misfit,
-                    "free_standing_mesh_scale_0.5": free_standing_peak(
-                        {**values, **cand}, FINE_MESH
-                    ),
+                    "free_standing_mesh_scale_0.5": readings[FINE_MESH],
                     "thorax_mesh_1_vs_0.5": conv,
                     "five_shot_group": group,
                 }

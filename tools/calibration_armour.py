@@ -14,14 +14,14 @@ the stored values (``x0``). The free-standing runs go to 3 ms and the peak must 
 maximum there with the BFD falling by 5 % within 500 us after it (``free_standing_peak``):
 with the draw-in flow stress at its 5 MPa bound the BFD still rises at 3 ms, its hinge
 crossing the insert at about sqrt(T / m_areal) = 37 m/s, and a wiggle on that plateau was
-the 2026-12-13 "peak". The final population's candidates, best first, that
-meet both bands on both meshes (``in_bands_on_both_meshes``) must keep the paper's thorax
-mesh-converged (BFD peak and maximum compression within 2 % between mesh 1
-and 0.5, ``thorax_converges``) and keep the shipped five-shot group running
-(``sequence_runs``); when none of the first ``ARMOUR_TRIES`` does, ``--write``
-writes nothing. Constraints (penalties): the effective membrane modulus stays in its 0.5-5 GPa range (PHYSICS.md 6), and the draw-in flow stress stays below
-the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from draw-in slip and not from
-broken plies (the free-standing-only finding of 2026-12-13: a failure-driven optimum gave a
+the 2026-12-13 "peak". The final population's candidates, best first, that meet both
+bands on both meshes (``readings_in_bands``) must keep the paper's thorax mesh-converged (BFD
+peak and maximum compression within 2 % between mesh 1 and 0.5, ``thorax_converges``) and
+keep the shipped five-shot group running (``sequence_runs``); when none of the first
+``ARMOUR_TRIES`` does, ``--write`` writes nothing. Constraints (penalties): the effective
+membrane modulus stays in its 0.5-5 GPa range (PHYSICS.md 6), and the draw-in flow stress
+stays below the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from draw-in slip
+and not from broken plies (the free-standing-only finding of 2026-12-13: a failure-driven optimum gave a
 68 mm thorax BFD and an inverted thickness trend). The thorax BFD and the thickness and speed
 trends are checked afterwards (``check``).
 """
@@ -49,6 +49,7 @@ from scipy.optimize import differential_evolution
 
 from solver import parse_spec, simulate
 from solver.errors import SolverError
+from solver.outputs.paper_compare import BFD_TIME_BAND_US
 from solver.plate_mesh import effective_membrane_modulus
 
 BFD_RANGE_READING_MM = float(TARGETS["bfd"]["normalising_value_mm_derived"])
@@ -67,7 +68,7 @@ ARMOUR_TRIES = 24  # armour candidates tried against the thorax's mesh convergen
 # bands (paper_targets.json bfd, PHYSICS.md 2.2): the bands are what the table asks for; the
 # misfit's 45 mm / 1100 us only orders the candidates
 PEAK_BAND_MM = tuple(float(x) for x in TARGETS["bfd"]["peak_band_mm"])
-TIME_BAND_US = (1000.0, 1300.0)  # solver/outputs/paper_compare.py, the test's 1100 +- 200 us
+TIME_BAND_US = BFD_TIME_BAND_US  # the paper table's band (solver/outputs/paper_compare.py)
 CONVERGENCE_PCT = 2.0  # tests/verification/test_convergence.py: mesh 1 against 0.5
 
 
@@ -109,9 +110,11 @@ def in_bands(s: dict[str, float]) -> bool:
     )
 
 
-def in_bands_on_both_meshes(v: dict[str, float]) -> bool:
-    """``in_bands`` at mesh_scale 1 and ``FINE_MESH``."""
-    return all(in_bands(free_standing_peak(v, m)) for m in (1.0, FINE_MESH))
+def readings_in_bands(v: dict[str, float]) -> dict[float, dict[str, float]] | None:
+    """The free-standing readings at mesh_scale 1 and ``FINE_MESH`` when both are
+    ``in_bands``, else None."""
+    readings = {m: free_standing_peak(v, m) for m in (1.0, FINE_MESH)}
+    return readings if all(in_bands(r) for r in readings.values()) else None
 
 
 def armour_misfit(s: dict[str, float]) -> float:

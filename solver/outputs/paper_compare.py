@@ -21,6 +21,8 @@ from importlib import resources
 from typing import Any
 
 PAPER_TARGETS_FILE = "paper_targets.json"
+# the insert-alone time to peak: the test's 1100 us +- 200 us (the paper gives no band) [A]
+BFD_TIME_BAND_US = (1000.0, 1300.0)
 STAGE_III_ORDER_CHANNELS = (
     "costal_cartilage.front.pressure",
     "right_lung.pressure",
@@ -113,7 +115,7 @@ def compare_with_paper(
             "us",
             _get(free_standing, "/bfd/time_to_peak_us"),
             float(tg["bfd"]["time_to_peak_us_test"]),
-            [1000.0, 1300.0],
+            list(BFD_TIME_BAND_US),
             "test value, taken from contact",
         ),
         _row(

@@ -46,6 +46,14 @@ def test_in_bands(r, inside):
     assert ca.in_bands(r) is inside
 
 
+def test_readings_in_bands_needs_both_meshes(monkeypatch):
+    fine_out = {1.0: reading(), ca.FINE_MESH: reading(time_us=1362.0)}
+    monkeypatch.setattr(ca, "free_standing_peak", lambda v, m=1.0: fine_out[m])
+    assert ca.readings_in_bands({}) is None  # the fine mesh's peak is out of its band
+    fine_out[ca.FINE_MESH] = reading(peak_mm=42.2, time_us=1163.0)
+    assert ca.readings_in_bands({}) == fine_out  # the readings come back for the record
+
+
 def test_a_failing_shot_of_the_group_is_named_and_stops_the_check(monkeypatch):
     calls = []
 
