@@ -1,6 +1,6 @@
 """Calibrate the presets' uncertain parameters to the paper's three set-ups (issue 4).
 
-Rerun: ``.venv/bin/python tools/calibrate.py all [--write]`` (or one stage: ``armour``,
+Rerun: ``.venv/bin/python tools/calibrate.py all [--write]`` (or some stages: ``armour``,
 ``filling``, ``tissue``; ``check`` runs the paper's trends and table with the stored values;
 ``reach`` measures how far each row can move inside the ranges, ``calibration_reach.py``).
 One parameter set serves all three set-ups; every value stays inside the ``min``/``max`` of
@@ -64,6 +64,7 @@ from calibration_tissue import (
     calibrate_filling,
     calibrate_tissue,
     fine_mesh_ok,
+    thorax_rows_in_band,
     trend_checks,
 )
 
@@ -80,6 +81,14 @@ PROVISIONAL = (
     " Provisional value from a first sweep of the free-standing BFD (issue 2); calibration "
     "against paper_targets.json is issue 4."
 )
+
+
+def strip_provisional(source: str) -> str:
+    """A preset entry's source without the note that its value was provisional: the armour's
+    sentence (``PROVISIONAL``) or a trailing "Provisional: ..." (the muscle's G)."""
+    source = source.replace(PROVISIONAL, "")
+    k = source.find(" Provisional: ")
+    return source if k < 0 else source[:k]
 
 
 def write(
@@ -108,7 +117,8 @@ def write(
     }
     method = {
         "armour": f"scipy.optimize.differential_evolution, seed {SEED}, unit cube on the ranges",
-        "filling": "scipy.optimize.minimize_scalar (bounded Brent) over log10 G",
+        "filling": "log grid over the range and bisection on the body mesh's validity "
+        "(untangled runs only)",
         "tissue": f"scipy.optimize.differential_evolution, seed {SEED}, sobol init",
     }
     files: dict[tuple[str, str], dict] = {}
@@ -119,7 +129,7 @@ def write(
             data = files.setdefault((k, p), presets.load(k, p))
             e = _entry(data, pa)
             e["value"] = float(value)  # full precision: the record must reproduce
-            e["source"] = e["source"].replace(PROVISIONAL, "")
+            e["source"] = strip_provisional(e["source"])
             e["calibrated"] = {
                 "stage": stage,
                 "target": targets[stage],
@@ -143,7 +153,12 @@ def write(
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("stage", choices=["all", "armour", "filling", "tissue", "check", "reach"])
+    ap.add_argument(
+        "stage",
+        nargs="+",
+        choices=["all", "armour", "filling", "tissue", "check", "reach"],
+        help="one or more stages, run in the order armour, filling, tissue",
+    )
     ap.add_argument("--maxiter", type=int, default=60, help="armour generations")
     ap.add_argument("--tissue-maxiter", type=int, default=5, help="tissue generations")
     ap.add_argument("--write", action="store_true", help="write the values into the preset files")
@@ -159,21 +174,18 @@ def main() -> None:
         for stage, found in json.loads(Path(args.resume).read_text()).items():
             values.update(found)
             stage_of.update(dict.fromkeys(found, stage))
-    if args.stage == "reach":
+    stages = {"armour", "filling", "tissue"} if "all" in args.stage else set(args.stage)
+    if "reach" in stages:
         record = study(values)
         write_record(record)
         print(RECORD.read_text())
         print(f"wrote {RECORD.relative_to(ROOT)}", file=sys.stderr)
         return
-    blocked = ""
-    if args.stage in ("all", "armour"):
+    blocked: list[str] = []  # why a stage found no value it may write
+    if "armour" in stages:
         candidates = calibrate_armour(args.maxiter, {n: values[n] for n in ARMOUR}, args.workers)
         # the thorax's mesh convergence is a constraint: the best candidate that keeps it
-        found = candidates[0][0]
-        blocked = (
-            "no in-band armour candidate keeps the thorax's mesh convergence and the "
-            "five-shot group running"
-        )
+        found, armour_ok = candidates[0][0], False
         for k, (cand, misfit) in enumerate(candidates[:ARMOUR_TRIES]):
             readings = readings_in_bands({**values, **cand})
             if readings is None:
@@ -182,7 +194,7 @@ def main() -> None:
             group = sequence_runs({**values, **cand}) if conv["ok"] else {"ok": False}
             log(f"armour candidate {k}", {**cand, "misfit": misfit, "thorax": conv, "group": group})
             if conv["ok"] and group["ok"]:
-                found, blocked = cand, ""
+                found, armour_ok = cand, True
                 checks["armour"] = {
                     "candidate_rank": k,
                     "misfit": misfit,
@@ -191,31 +203,59 @@ def main() -> None:
                     "five_shot_group": group,
                 }
                 break
+        if not armour_ok:
+            blocked.append(
+                "no in-band armour candidate keeps the thorax's mesh convergence and the "
+                "five-shot group running"
+            )
         values.update(found)
         stage_of.update(dict.fromkeys(found, "armour"))
         log("armour", found)
-    if args.stage in ("all", "filling"):
-        found = calibrate_filling(values)
+    if "filling" in stages:
+        found, checks["filling"] = calibrate_filling(values)
         values.update(found)
         stage_of.update(dict.fromkeys(found, "filling"))
         log("filling", found)
-    if args.stage in ("all", "tissue"):
-        # the paper's trends are constraints: the best candidate that keeps all of them
-        for k, found in enumerate(calibrate_tissue(values, args.tissue_maxiter)[:TRIES]):
+    if "tissue" in stages:
+        # the paper's trends are constraints: the best candidate that keeps all of them and the
+        # thorax's mesh convergence (BFD peak and compression, as for the armour), and it must
+        # bring more of the thorax's rows into their bands than the stored tissues do
+        stored_in_band = thorax_rows_in_band(values)
+        tissue_why = "no tissue candidate keeps the paper's trends and the thorax's convergence"
+        for k, (found, misfit) in enumerate(calibrate_tissue(values, args.tissue_maxiter)[:TRIES]):
             trends = trend_checks({**values, **found})
-            trends["fine_mesh_ok"] = fine_mesh_ok({**values, **found})
-            trends["ok"] = trends["ok"] and trends["fine_mesh_ok"]
-            log(f"tissue candidate {k}", {**found, "trends": trends})
-            if trends["ok"]:
-                values.update(found)
-                stage_of.update(dict.fromkeys(found, "tissue"))
+            conv = thorax_converges({**values, **found}) if trends["ok"] else {"ok": False}
+            log(f"tissue candidate {k}", {**found, "misfit": misfit, "trends": trends,
+                                          "thorax": conv})  # fmt: skip
+            if not (trends["ok"] and conv["ok"]):
+                continue
+            in_band = thorax_rows_in_band({**values, **found})
+            if in_band <= stored_in_band:
+                tissue_why = (
+                    f"the best tissue candidate that keeps the trends and the convergence "
+                    f"(rank {k}, misfit {misfit:.4g}) has {in_band} thorax rows in band, the "
+                    f"stored tissues {stored_in_band}"
+                )
                 break
+            values.update(found)
+            stage_of.update(dict.fromkeys(found, "tissue"))
+            checks["tissue"] = {
+                "candidate_rank": k,
+                "misfit": misfit,
+                "thorax_rows_in_band": in_band,
+                "trends": trends,
+                "thorax_mesh_1_vs_0.5": conv,
+            }
+            tissue_why = ""
+            break
+        if tissue_why:
+            print(f"tissue values not taken: {tissue_why}", file=sys.stderr)
     rows = table(values)
     print(json.dumps({"values": values, "trends": trend_checks(values)}, indent=2, default=float))
     print(format_paper_table(rows), file=sys.stderr)
     print("membrane modulus E_m =", f"{membrane_modulus(values) / 1e9:.3g} GPa", file=sys.stderr)
     if args.write and blocked:
-        print(f"not written: {blocked}", file=sys.stderr)
+        print(f"not written: {'; '.join(blocked)}", file=sys.stderr)
     elif args.write and stage_of and not fine_mesh_ok(values):
         # the 2026-12-13 joint set did this: its impulse inverts the axis muscle element at
         # mesh_scale 0.5 (tests/verification/test_convergence.py), so it is reported, not written

@@ -198,7 +198,9 @@ def sequence_runs(values: dict[str, float]) -> dict[str, Any]:
 
 def thorax_converges(values: dict[str, float]) -> dict[str, Any]:
     """The paper's thorax at mesh 1 and ``FINE_MESH``: BFD peak and maximum compression must
-    agree within ``CONVERGENCE_PCT`` (the verification test's criterion) and both must run."""
+    agree within ``CONVERGENCE_PCT`` (the verification test's criterion) and both must run.
+    VClocal,max's difference (``vc_max_pct``) is measured and reported, not required: no armour
+    of the search met it (docs/SOLVER.md, known limits)."""
     try:
         a, b = (run("thorax", values, solver={"mesh_scale": m}).summary for m in (1.0, FINE_MESH))
     except Exception as exc:
@@ -207,6 +209,7 @@ def thorax_converges(values: dict[str, float]) -> dict[str, Any]:
     for key, get in (
         ("bfd_pct", lambda s: s["bfd"]["peak_mm"]),
         ("compression_pct", lambda s: s["vc_local"]["max_compression_mm"]),
+        ("vc_max_pct", lambda s: s["vc_local"]["vc_max_m_s"]),
     ):
         out[key] = 100.0 * (get(a) - get(b)) / get(b)
     out["ok"] = all(abs(out[k]) < CONVERGENCE_PCT for k in ("bfd_pct", "compression_pct"))

@@ -2,50 +2,98 @@
 
 2. ``filling``: the filling's shear modulus (one material: the block's filling and the thorax's
    cavity filling) against the filling-block indentation, 59.3 mm (midway between FE 58.52 and
-   test 60.08), by bounded Brent search over log G on 10-178 kPa, where the indentation falls
-   smoothly with G (above it the block's axis response is erratic: see the report).
+   test 60.08). Only runs whose body mesh stays untangled count (``/mesh_quality``): below about
+   1.5 MPa the block's surface leaves the plate from about 60 us and runs on into the block by
+   its own inertia (a temporary cavity), and the one-point Lagrangian mesh on the axis folds
+   into bow-ties, so those readings (37-57 mm) are the tangled nodes', not results. A log grid
+   over the whole range reads indentation and validity; on the untangled branch indentation
+   falls as G rises, so the best untangled fit is the smallest G that stays untangled, found by
+   bisection on validity between the grid's lowest untangled point and its tangled neighbour.
 3. ``tissue``: muscle G, lung K0, mu_max and tensor viscosity, heart curve scale, sternum ring
    offsets against the thorax bands (VClocal, compression, its peak rate and time, the three
    attenuations, the stage III order), a least-squares misfit in band half-widths (log for the
-   kinematic quantities, which are off by orders of magnitude).
+   kinematic quantities, which are off by orders of magnitude). A candidate is taken only when
+   it keeps the paper's trends and the thorax's convergence and brings more thorax rows into
+   their bands than the stored tissues: a lower misfit with no row in band is not worth moving
+   the stored values (on 2026-12-18 the best one, misfit 489 against the stored 596, had none
+   in band and left compaction's permanent set unobservable: docs/PAPER.md).
 """
 
 from __future__ import annotations
 
 import copy
 import math
+from typing import Any
 
 import numpy as np
-from calibration_common import SEED, TARGETS, TISSUE, from_unit, paper_spec, run
-from scipy.optimize import differential_evolution, minimize_scalar
+from calibration_common import SEED, TARGETS, TISSUE, bounds_of, from_unit, paper_spec, run
+from scipy.optimize import differential_evolution
 
 from solver import presets
-from solver.outputs.paper_compare import compare_with_paper
+from solver.outputs.paper_compare import compare_with_paper, indentation_band_mm
 
 INDENT_TARGET_MM = 0.5 * (
     float(TARGETS["filling_indentation"]["fe_mm"])
     + float(TARGETS["filling_indentation"]["test_mean_mm"])
 )
-FILLING_G_SEARCH = (1.0e4, 1.78e5)  # the smooth branch of indentation(G), inside 10 kPa-10 MPa
+INDENT_BAND_MM = tuple(indentation_band_mm(TARGETS["filling_indentation"]))
 THICK_BACKING_MM = 16.0
 TRIES = 4  # tissue candidates tried against the trends, best misfit first
+FILLING_GRID = 13  # log grid points over the preset range (quarter decades over 10 kPa-10 MPa)
+FILLING_BISECTIONS = 6  # halvings of the log interval at the tangling threshold (0.9 % in G)
 
 
-def calibrate_filling(base: dict[str, float]) -> dict[str, float]:
-    lo, hi = FILLING_G_SEARCH
+def filling_reading(base: dict[str, float], g_pa: float) -> dict[str, Any]:
+    """The filling block at filling G ``g_pa``: indentation, the plate's BFD there and the mesh."""
+    s = run("filling_block", {**base, "filling_g_pa": g_pa}).summary
+    q = s["mesh_quality"]
+    return {
+        "g_pa": g_pa,
+        "indentation_mm": s["bfd"]["indentation_mm"],
+        "indentation_time_us": s["bfd"]["indentation_time_us"],
+        "bfd_peak_mm": s["bfd"]["peak_mm"],
+        "tangled_elements_max": q["tangled_elements_max"],
+        "tangled_first_seen_us": q["tangled_first_seen_us"],
+        "valid": bool(q["valid"]),
+    }
 
-    def indentation(log_g: float) -> float:
-        return run("filling_block", {**base, "filling_g_pa": 10.0**log_g}).summary["bfd"][
-            "indentation_mm"
-        ]
 
-    res = minimize_scalar(
-        lambda x: (indentation(x) - INDENT_TARGET_MM) ** 2,
-        bounds=(math.log10(lo), math.log10(hi)),
-        method="bounded",
-        options={"xatol": 1e-3},
-    )
-    return {"filling_g_pa": float(10.0**res.x)}
+def calibrate_filling(base: dict[str, float]) -> tuple[dict[str, float], dict[str, Any]]:
+    """The filling's G and the readings it was chosen from (``checks`` of the record)."""
+    lo, hi = bounds_of("filling_g_pa")
+    grid = [filling_reading(base, g) for g in np.geomspace(lo, hi, FILLING_GRID)]
+    valid = [r for r in grid if r["valid"]]
+    if not valid:
+        raise RuntimeError("the filling block's mesh tangles at every G of the range")
+    best = min(valid, key=lambda r: abs(r["indentation_mm"] - INDENT_TARGET_MM))
+    k = grid.index(best)
+    probes = []
+    if k > 0 and not grid[k - 1]["valid"] and best is valid[0]:
+        # the threshold lies between the tangled neighbour and the lowest untangled point
+        bad, good = grid[k - 1]["g_pa"], best["g_pa"]
+        for _ in range(FILLING_BISECTIONS):
+            mid = math.sqrt(bad * good)
+            r = filling_reading(base, mid)
+            probes.append(r)
+            if r["valid"]:
+                good = mid
+                if abs(r["indentation_mm"] - INDENT_TARGET_MM) < abs(
+                    best["indentation_mm"] - INDENT_TARGET_MM
+                ):
+                    best = r
+            else:
+                bad = mid
+    lo_band, hi_band = INDENT_BAND_MM
+    checks = {
+        "target_mm": INDENT_TARGET_MM,
+        "band_mm": [lo_band, hi_band],
+        "in_band": bool(lo_band <= best["indentation_mm"] <= hi_band),
+        "best_untangled": best,
+        "grid": grid,
+        "threshold_probes": probes,
+        "rule": "only untangled runs count; the untangled run closest to the target is kept",
+    }
+    return {"filling_g_pa": float(best["g_pa"])}, checks
 
 
 def thorax_misfit(s: dict) -> float:
@@ -76,8 +124,8 @@ def thorax_misfit(s: dict) -> float:
     return total
 
 
-def calibrate_tissue(base: dict[str, float], maxiter: int) -> list[dict[str, float]]:
-    """Candidates of the final population, best misfit first."""
+def calibrate_tissue(base: dict[str, float], maxiter: int) -> list[tuple[dict[str, float], float]]:
+    """Candidates of the final population and their misfits, best misfit first."""
     names = list(TISSUE)
 
     def objective(z) -> float:
@@ -94,10 +142,17 @@ def calibrate_tissue(base: dict[str, float], maxiter: int) -> list[dict[str, flo
         tol=1e-6, polish=False, init="sobol",
     )  # fmt: skip
     order = np.argsort(res.population_energies)
-    return [from_unit(names, res.population[i]) for i in order]
+    return [(from_unit(names, res.population[i]), float(res.population_energies[i])) for i in order]
 
 
-def trend_checks(values: dict[str, float]) -> dict[str, bool]:
+def thorax_rows_in_band(values: dict[str, float]) -> int:
+    """How many of the paper table's thorax rows ``values`` put inside their bands."""
+    rows = compare_with_paper(thorax=run("thorax", values).summary, free_standing=None,
+                              filling_block=None)  # fmt: skip
+    return sum(1 for r in rows if r["setup"] == "thorax" and r["pass"])
+
+
+def trend_checks(values: dict[str, float]) -> dict[str, Any]:
     """The paper's sensitivity trends (tests/solver/test_trends.py) with ``values``."""
     thick = paper_spec("thorax")["armor"]
     thick = {"layers": copy.deepcopy(presets.load("armors", thick["preset"])["spec"]["layers"])}

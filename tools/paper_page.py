@@ -40,10 +40,10 @@ NOTES = """\
   solves on both meshes, about 5 minutes on one core, then the candidates' checks). The
   values and their records (target, range, value, result, method and the checks below) are in
   `type53_api.json`, `sic.json` and `uhmwpe.json`; the filling and the tissues keep their
-  provisional values. The free-standing case is read over 3 ms and its peak counts only when
-  the BFD springs back (falls by 5 % within 500 us). A candidate is tried when both meshes put
-  the peak and its time inside their bands (the misfit to 45 mm and 1100 us only orders
-  them), and written when the paper's thorax converges (BFD peak and maximum compression
+  provisional values (the next two items say why). The free-standing case is read over 3 ms
+  and its peak counts only when the BFD springs back (falls by 5 % within 500 us). A
+  candidate is tried when both meshes put the peak and its time inside their bands (the
+  misfit to 45 mm and 1100 us only orders them), and written when the paper's thorax converges (BFD peak and maximum compression
   within 2 % between mesh 1 and 0.5) and the shipped five-shot group runs (alone and with
   compaction at mesh 1, three shots at mesh 0.5). Of the final population's 60 best, 40 are in
   band on both meshes; the three best of them (44.1 mm at 1035 us, misfit 1.20, and the next
@@ -51,7 +51,8 @@ NOTES = """\
   - insert alone 45.0 mm at 1176 us (mesh 0.5: 42.2 mm at 1163 us), the BFD falling by 8.8 %
     within 500 us after the peak;
   - thorax BFD 10.32 / 10.21 mm and compression 7.86 / 7.82 mm at mesh 1 / 0.5 (+1.1 %,
-    +0.5 %); VClocal,max 20.4 / 21.9 m/s (-6.8 %; the provisional armour's 29.5 / 41.6);
+    +0.5 %); VClocal,max 20.4 / 22.9 m/s does not converge (-11 %; docs/SOLVER.md, known
+    limits);
   - the five-shot group: second to fifth shots 18.5-24.0 mm (the tiles' edges cut their
     conoids to 20.5 mm), 17.4-20.6 mm with compaction;
   - the four trends kept (ribs as muscle cut the lung's positive peak by 46.5 %, the paper
@@ -67,13 +68,38 @@ NOTES = """\
   (docs/SOLVER.md): the memory had rebuilt the still-loaded laminate at 600 us as a 5.8 mm
   stress-free dent. compaction's default permanent set was recalibrated with it
   (`tools/calibrate_compaction.py`: 0.0063 -> 0.0039).
-- The filling block is not calibrated: its axis elements tangle (20 corners from 360 us with
-  the calibrated armour; the 44.1 mm indentation is the tangled node's, the BFD on the block
-  13.8 mm), and the guard's one-point area check does not see a bow-tie. Untangled, with a
-  filling G of 3 MPa or more, the block's surface follows the plate and the indentation
-  equals the BFD (17.3 mm at 3 MPa with the provisional armour), so the band needs an armour
-  with about 60 mm of BFD on the block (docs/SOLVER.md). The tissue stage is not written:
-  the thorax rows are out of reach inside the ranges (below).
+- The filling stage runs and is not written (2026-12-18, `tools/calibrate.py filling`): only
+  runs whose body mesh stays untangled count. A log grid of 13 values over the filling's range
+  (10 kPa-10 MPa) and six bisections at the tangling threshold give G = 1.46 MPa, the
+  softest untangled filling, with an indentation of 15.4 mm (the BFD on the block peaks at
+  10.6 mm at 185 us; the surface then runs on to its deepest at 392 us) against
+  52.7-66.1 mm. Below about 1.45 MPa the block's surface leaves the plate and runs on into
+  the block by its own inertia, and the one-point Lagrangian mesh on the axis folds into
+  bow-ties (1 to 22 elements); those runs read 17-57 mm, the tangled node's depth, and do not
+  count (the stored 0.3 MPa reads 44.1 mm that way, and the table marks it). That the softest
+  fillings read 54-57 mm suggests the paper's indentation is such a temporary cavity, which
+  needs a remapping (ALE) mesh to follow (docs/SOLVER.md). The filling is one material with
+  the thorax's cavity filling; at 1.46 MPa the paper's thorax moves by under 1 % in every
+  row (VClocal,max 20.37 -> 20.39 m/s, sternum ratio 20.0 -> 20.2 %), but two hidden-effect
+  diagnoses then miss (`tissue_viscoelasticity`'s fit leaves the BFD's NRMSE at 4.22 %
+  against its bound 3.44 %; compaction on the sequence fits a permanent set of 0.0011
+  [0, 0.0159] against the hidden 0.02), so it is not written.
+- The tissue stage runs and is not written. `tools/calibrate.py filling tissue
+  --tissue-maxiter 10` (with the filling at 1.46 MPa; differential evolution, seed 1,
+  popsize 3 over the 8 tissue parameters, 264 thorax solves, about 15 minutes on one core)
+  found, as its best candidate
+  that keeps the four trends and the thorax's convergence: muscle G 8.21 MPa (10 kPa-10 MPa),
+  lung K0 3.22 MPa (0.1-5), mu_max 0.664 (0.5-0.8), lung viscosity 2.50 Pa s (0.01-10),
+  heart curve scale 0.702 (0.5-2), sternum ring 30.8-51.8 mm (inner 20-80, outer 30-100),
+  outer offset 81.7 mm (60-120). It lowers the misfit from 596 to 489 (VClocal,max 20.4 ->
+  12.9 m/s, compression 7.87 -> 7.27 mm, sternum ratio 20.2 -> 23.3 %, lung 99.7 -> 99.2 %,
+  heart 98.7 -> 98.4 %, stage-III margin -43 -> -3 us) but brings no row into its band; it
+  makes VClocal,max's mesh difference -37.6 % (12.9 / 20.7 m/s), and it leaves the
+  compaction effect's permanent set nearly unobservable on the hidden-effect sequence (chi2
+  823 at permanent set 0, 827 at the hidden 0.02), so that test's diagnosis ranks
+  strain_rate_hardening first. The stage now takes a candidate only when it brings more
+  thorax rows into their bands than the stored tissues; the tissues keep their provisional
+  values.
 - The provisional armour (draw-in flow stress at its 5 MPa bound) did not peak: its BFD still
   rose at 3 ms (41.0 mm at 1600 us, 45.8 mm at 3000 us), the deformation spreading as a
   plastic hinge at about sqrt(T / m_areal) = 37 m/s. A peak near 1.1 ms needs a faster hinge

@@ -78,6 +78,12 @@ def _row(
     }
 
 
+def indentation_band_mm(ind: dict[str, Any]) -> list[float]:
+    """The filling-block indentation band: FE 58.52 to test 60.08 mm widened by 10 % each way
+    (paper_targets.json ``filling_indentation``)."""
+    return [0.9 * float(ind["fe_mm"]), 1.1 * float(ind["test_mean_mm"])]
+
+
 def _relative_band(centre: float, fraction: float) -> list[float]:
     return [centre * (1.0 - fraction), centre * (1.0 + fraction)]
 
@@ -125,7 +131,7 @@ def compare_with_paper(
             "mm",
             _get(filling_block, "/bfd/indentation_mm"),
             float(ind["test_mean_mm"]),
-            [0.9 * float(ind["fe_mm"]), 1.1 * float(ind["test_mean_mm"])],
+            indentation_band_mm(ind),
             "paper value is the test mean; band is FE 58.52 to test 60.08 mm, +-10 %",
         ),
         _row(

@@ -248,7 +248,7 @@ def uncertainty(
     (1988) 87]. ``region``: the measured likelihood-ratio region (``region_probes`` solved:
     its ``center``, ``vt`` and ``probes`` with their chi2); its bounding box, plus the same
     systematic shift, widens the intervals and the identifiable combination's. ``shift_u``:
-    a second estimate of the systematic shift (``diagnosis_report.fine_gauss_newton_shift``);
+    a second estimate of the systematic shift (``diagnosis_mesh_bias.fine_gauss_newton_shift``);
     the larger of the two is taken, per parameter and for the combination.
     """
     lo, hi = _span(effect)

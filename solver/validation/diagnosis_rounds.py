@@ -322,7 +322,7 @@ def _leaders(state: DiagnosisState) -> list[str]:
 def request_mesh_checks(state: DiagnosisState) -> None:
     """One solve at half the element size at each leader's fitted point (its own mesh error,
     and with the baseline's pair the finer mesh's secant for the parameters' mesh shift:
-    ``diagnosis_report.fine_gauss_newton_shift``)."""
+    ``diagnosis_mesh_bias.fine_gauss_newton_shift``)."""
     if not state.mesh_error or state.stage == "mesh_check":
         return
     state.stage = "mesh_check"

@@ -41,7 +41,7 @@ FIGURES: dict[str, dict] = {}
 CANDIDATES = [e.name for e in BUILTIN_EFFECTS]
 # every effect, curvature_mismatch included: its fit on the coarse mesh lands below the hidden
 # chest radius (measured: 290 mm for 350), and its interval reaches the hidden value through
-# the parameters' mesh shift (``diagnosis_report.fine_gauss_newton_shift``; see its docstring)
+# the parameters' mesh shift (``diagnosis_mesh_bias.fine_gauss_newton_shift``; see its docstring)
 
 
 def hidden_measurement(name: str | None, seed: int, distortion=None):

@@ -205,7 +205,7 @@ def test_mesh_shift_is_the_difference_of_gauss_newton_steps_on_the_two_meshes(ef
     update recovers a J_f that differs from J_c along the secant only. Either way the coarse
     step is 0 and the fine one b - a, so the shift is SHIFT_INFLATION (b - a)."""
     from solver.validation.diagnosis_likelihood import SHIFT_INFLATION
-    from solver.validation.diagnosis_report import fine_gauss_newton_shift
+    from solver.validation.diagnosis_mesh_bias import fine_gauss_newton_shift
 
     effect = catalog()[effect_name]
     k = len(effect.params)

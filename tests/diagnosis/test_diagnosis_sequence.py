@@ -40,7 +40,7 @@ trial it rejected had a better forward-difference neighbour, which the fit then 
 With that neighbour taken as the centre (``diagnosis_rounds.fit_round``) and the leader's
 likelihood-ratio region measured by solves (``diagnosis_fit.region_probes``; one of those
 probes, at chi2 820.3, became the centre), and the mesh shift taken also from Gauss-Newton
-steps on both meshes (``diagnosis_report.fine_gauss_newton_shift``): compaction first at
+steps on both meshes (``diagnosis_mesh_bias.fine_gauss_newton_shift``): compaction first at
 delta BIC -1609 (next edge_support, -401); stiffening 0.619 [0.487, 0.778], permanent_set
 0.0183 [0.0141, 0.0225], radius_mm 53.9 [48.7, 58.0] against the hidden 0.6, 0.02, 50; the
 tightest check shot2.bfd 2.30 % against 3.07 %.
@@ -83,7 +83,7 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 DIAGNOSIS_MESH = 1.0
 TRUTH_MESH = 0.5
 SHOTS_MM = ((0.0, 0.0), (0.0, 30.0), (30.0, 0.0))
-# hidden: inside each declared range, none at its default (0.25, 0.0063, 40 mm)
+# hidden: inside each declared range, none at its default (0.5, 0.0039, 40 mm)
 HIDDEN = {"stiffening": 0.6, "permanent_set": 0.02, "radius_mm": 50.0}
 SEED = 40
 CANDIDATES = [e.name for e in BUILTIN_EFFECTS]  # the built-in catalog, not plugins
