@@ -181,7 +181,7 @@ def main() -> None:
         print(RECORD.read_text())
         print(f"wrote {RECORD.relative_to(ROOT)}", file=sys.stderr)
         return
-    blocked: list[str] = []  # why a stage found no value it may write
+    blocked = ""  # why nothing may be written: the armour found no value it may write
     if "armour" in stages:
         candidates = calibrate_armour(args.maxiter, {n: values[n] for n in ARMOUR}, args.workers)
         # the thorax's mesh convergence is a constraint: the best candidate that keeps it
@@ -204,7 +204,7 @@ def main() -> None:
                 }
                 break
         if not armour_ok:
-            blocked.append(
+            blocked = (
                 "no in-band armour candidate keeps the thorax's mesh convergence and the "
                 "five-shot group running"
             )
@@ -255,7 +255,7 @@ def main() -> None:
     print(format_paper_table(rows), file=sys.stderr)
     print("membrane modulus E_m =", f"{membrane_modulus(values) / 1e9:.3g} GPa", file=sys.stderr)
     if args.write and blocked:
-        print(f"not written: {'; '.join(blocked)}", file=sys.stderr)
+        print(f"not written: {blocked}", file=sys.stderr)
     elif args.write and stage_of and not fine_mesh_ok(values):
         # the 2026-12-13 joint set did this: its impulse inverts the axis muscle element at
         # mesh_scale 0.5 (tests/verification/test_convergence.py), so it is reported, not written

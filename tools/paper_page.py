@@ -43,8 +43,9 @@ NOTES = """\
   provisional values (the next two items say why). The free-standing case is read over 3 ms
   and its peak counts only when the BFD springs back (falls by 5 % within 500 us). A
   candidate is tried when both meshes put the peak and its time inside their bands (the
-  misfit to 45 mm and 1100 us only orders them), and written when the paper's thorax converges (BFD peak and maximum compression
-  within 2 % between mesh 1 and 0.5) and the shipped five-shot group runs (alone and with
+  misfit to 45 mm and 1100 us only orders them), and written when the paper's thorax
+  converges (BFD peak and maximum compression within 2 % between mesh 1 and 0.5) and the
+  shipped five-shot group runs (alone and with
   compaction at mesh 1, three shots at mesh 0.5). Of the final population's 60 best, 40 are in
   band on both meshes; the three best of them (44.1 mm at 1035 us, misfit 1.20, and the next
   two) miss the thorax's compression by +10.3, +17.1 and -15.9 %, and the fourth is written:
