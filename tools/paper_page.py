@@ -84,7 +84,14 @@ NOTES = """\
   row (VClocal,max 20.37 -> 20.39 m/s, sternum ratio 20.0 -> 20.2 %), but two hidden-effect
   diagnoses then miss (`tissue_viscoelasticity`'s fit leaves the BFD's NRMSE at 4.22 %
   against its bound 3.44 %; compaction on the sequence fits a permanent set of 0.0011
-  [0, 0.0159] against the hidden 0.02), so it is not written.
+  [0, 0.0159] against the hidden 0.02), so it is not written. What makes them miss
+  (measured 2026-12-20). `tissue_viscoelasticity`'s fit is the likelihood's optimum: chi2
+  278.7 against 300.3 at the hidden point. The coarse model reaches the fine lung pressure
+  only with more relaxation (g1 5.49 MPa for the hidden 4.0) and gives up BFD for it; the
+  BFD's share of chi2 is 20.6 for its 22 whitened samples. So it is the per-channel NRMSE
+  bound that the fit misses, not the likelihood. Compaction's fit stops at chi2 929.5 while
+  the hidden point reads 907.8: along the permanent set chi2 bumps by about 10 between
+  neighbours 0.001 apart (docs/SOLVER.md).
 - The tissue stage runs and is not written. `tools/calibrate.py filling tissue
   --tissue-maxiter 10` (with the filling at 1.46 MPa; differential evolution, seed 1,
   popsize 3 over the 8 tissue parameters, 264 thorax solves, about 15 minutes on one core)

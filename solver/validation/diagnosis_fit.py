@@ -45,7 +45,16 @@ Parameters are handled in normalised form ``u = (theta - min)/(max - min)`` in [
   on a line is the hull of its points inside (the farthest inside, interpolated toward the
   next one out: rough chi2 makes the set non-convex). A parameter's interval holds the
   bounding box of the ellipsoid with those measured semi-axes (``region_bounds``), and never
-  less than the linear interval.
+  less than the linear interval. The bound counts chi2's roughness: along each line the
+  centre and its probes are fitted with a quadratic in the distance, and the residuals'
+  pooled RMS sigma_r (``chi2_roughness``) is the scatter of one chi2 reading about a smooth
+  chi2; a point is inside when ``chi2 <= chi2_min + Z_INTERVAL^2 s^2 + Z_INTERVAL sqrt(2)
+  sigma_r`` (the difference of two readings scatters by sqrt(2) sigma_r) [A]. Measured on the
+  compaction sequence (tests/diagnosis/test_diagnosis_sequence.py; docs/SOLVER.md): chi2
+  along the permanent set, the other parameters held, reads 851-860 over 0.014-0.022 with
+  bumps of 5-10 between neighbours 0.001 apart, the size of the 9 that bounds a 3-sigma
+  region; a fit that went on from a better region probe found lower chi2 (1 to 3 points of a
+  trial) farther from the hidden parameters, whose unwidened intervals then missed them.
 """
 
 from __future__ import annotations
@@ -276,10 +285,15 @@ def uncertainty(
     hi_u = np.minimum(1.0, u + half)
     threshold = chi2 + Z_INTERVAL**2 * s2
     edges = None
+    rough = 0.0
     r_center, r_vt = u, np.eye(k)
     if region is not None and region.get("probes"):
         r_center = np.asarray(region["center"], dtype=float)
         r_vt = np.asarray(region["vt"], dtype=float)
+        # chi2's bumps move the minimum and every point's chi2 alike: the region's threshold
+        # takes Z times the scatter of a difference of two such readings (module docstring)
+        rough = chi2_roughness(region["probes"], r_vt.shape[0], region["chi2_center"])
+        threshold += Z_INTERVAL * np.sqrt(2.0) * rough
         edges = region_edges(region["probes"], r_vt.shape[0], region["chi2_center"], threshold)
         r_lo, r_hi = region_bounds(r_center, r_vt, edges)
         lo_u = np.maximum(0.0, np.minimum(lo_u, r_lo - shift))
@@ -316,7 +330,13 @@ def uncertainty(
             + ", ".join(names)
             + "; the separate intervals are those the data leave open along the others"
         )
-    out = {"intervals": intervals, "identifiable": ident, "s2": s2, "mesh_shift_u": shift}
+    out = {
+        "intervals": intervals,
+        "identifiable": ident,
+        "s2": s2,
+        "mesh_shift_u": shift,
+        "chi2_roughness": rough,
+    }
     if edges is not None:
         out["region_semi_axes"] = edges
     return out
@@ -356,6 +376,33 @@ def region_probes(u: np.ndarray, jac: np.ndarray, s2: float) -> list[dict[str, A
                 if t >= t_max:
                     break
     return probes
+
+
+def chi2_roughness(probes: list[dict[str, Any]], k: int, chi2_center: float) -> float:
+    """The scatter of chi2 about a smooth curve along the region's lines (chi2 units).
+
+    Along each principal direction the centre and its solved probes (both sides, every
+    multiple) are fitted with a quadratic in the signed distance t by least squares; the
+    residuals' pooled RMS (``n - 3`` degrees of freedom per line) is the roughness. An exactly
+    quadratic chi2 gives 0; a rough one (the solver's sub-microsecond sensitivity, module
+    docstring) gives the size of its bumps, and a chi2 that is smooth but not quadratic over the
+    probes' span counts as rough too, which only widens the region [A].
+    """
+    ss, dof = 0.0, 0
+    for i in range(k):
+        pts = [(0.0, chi2_center)] + [
+            (p["sign"] * p["t"], p["chi2"])
+            for p in probes
+            if p["direction"] == i and np.isfinite(p.get("chi2", np.inf))
+        ]
+        if len(pts) <= 3:
+            continue
+        t, c = np.array(pts).T
+        design = np.vstack([np.ones_like(t), t, t * t]).T
+        coef, *_ = np.linalg.lstsq(design, c, rcond=None)
+        ss += float(np.sum((c - design @ coef) ** 2))
+        dof += len(pts) - 3
+    return float(np.sqrt(ss / dof)) if dof else 0.0
 
 
 def region_edges(

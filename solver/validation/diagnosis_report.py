@@ -168,6 +168,7 @@ def _entry(state, name, params, curves, hist, u, jac, chi2, fitted, t_us, n_tota
                 "directions": region["vt"],  # type: ignore[index]
                 "semi_axes_minus_plus": unc["region_semi_axes"].tolist(),
                 "of": "normalised parameters (theta - min)/(max - min)",
+                "chi2_roughness": unc["chi2_roughness"],
             }
         item["param_intervals"] = unc["intervals"]
         item["identifiable"] = unc["identifiable"]
@@ -263,7 +264,8 @@ def build_report(state, measurement) -> dict[str, Any]:
 
     w_base = whitened_of(state, state.curves["baseline"])
     chi2_base = float(w_base @ w_base)
-    ranking, hists = [], {}
+    ranking: list[dict[str, Any]] = []
+    hists: dict[str, Any] = {}
     for name in state.candidates:
         scr = state.screen.get(name, {})
         if name in state.fits and _stopped_at_off(state.fits[name]):

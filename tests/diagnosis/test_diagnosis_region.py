@@ -18,6 +18,7 @@ from solver.validation.diagnosis_fit import (
     Z_INTERVAL,
     FitState,
     box_exit,
+    chi2_roughness,
     off_u,
     region_bounds,
     region_edges,
@@ -109,6 +110,45 @@ def test_region_is_the_hull_where_chi2_is_rough():
     assert edges[0, 0] == pytest.approx((2.0 + 2.0 * 5.0 / 12.0) * t_lin, rel=1e-9)
     # the secant's own interval would be t_lin: the measured region is wider
     assert edges[0, 1] > 2.5 * t_lin
+    # uncertainty() raises the bound by Z sqrt(2) times the line's measured roughness
+    effect = catalog()["curvature_mismatch"]  # one parameter
+    region = {"center": u0.tolist(), "vt": [[1.0]], "chi2_center": CHI2_MIN, "probes": probes}
+    unc = uncertainty(effect, u0, jac, CHI2_MIN, 10_000, region=region)
+    rough_chi2 = chi2_roughness(probes, 1, CHI2_MIN)
+    assert rough_chi2 > 1.0 and unc["chi2_roughness"] == pytest.approx(rough_chi2)
+    bound = CHI2_MIN + Z_INTERVAL**2 + Z_INTERVAL * np.sqrt(2.0) * rough_chi2
+    assert unc["region_semi_axes"] == pytest.approx(region_edges(probes, 1, CHI2_MIN, bound))
+    assert unc["region_semi_axes"][0, 1] > edges[0, 1]
+
+
+def test_chi2_roughness_counts_bumps_not_the_quadratic():
+    """Along each line the smooth part of chi2 is a quadratic in the distance: an exactly
+    quadratic chi2 has no roughness, and bumps orthogonal to (1, t, t^2) over a line's points
+    (and zero at the shared centre) are exactly the least-squares residual, so the roughness
+    is their RMS over n - 3 degrees of freedom per line, pooled over the lines."""
+    u0, jac = np.array([0.45, 0.55]), JAC[:2]
+    probes = solved(region_probes(u0, jac, 1.0), quadratic_chi2)
+    chi2_0 = quadratic_chi2(u0)
+    assert chi2_roughness(probes, 2, chi2_0) == pytest.approx(0.0, abs=1e-9)
+    rng = np.random.default_rng(3)
+    ss, dof = 0.0, 0
+    for i in range(2):
+        line = [p for p in probes if p["direction"] == i]
+        t = np.array([0.0] + [p["sign"] * p["t"] for p in line])
+        centre = np.zeros_like(t)
+        centre[0] = 1.0
+        basis, _ = np.linalg.qr(np.vstack([np.ones_like(t), t, t * t, centre]).T)
+        bumps = rng.normal(0.0, 4.0, t.size)
+        bumps -= basis @ (basis.T @ bumps)  # nothing a quadratic takes up; 0 at the centre
+        for p, b in zip(line, bumps[1:], strict=True):
+            p["chi2"] += b
+        ss += float(np.sum(bumps**2))
+        dof += t.size - 3
+    assert dof > 0 and ss > 1.0
+    assert chi2_roughness(probes, 2, chi2_0) == pytest.approx(np.sqrt(ss / dof), rel=1e-9)
+    # a probe that failed (chi2 inf) is left out of its line
+    probes[0]["chi2"] = float("inf")
+    assert np.isfinite(chi2_roughness(probes, 2, chi2_0))
 
 
 def _one_channel_state(curves: dict[str, float]) -> DiagnosisState:
