@@ -53,8 +53,9 @@ Parameters are handled in normalised form ``u = (theta - min)/(max - min)`` in [
   compaction sequence (tests/diagnosis/test_diagnosis_sequence.py; docs/SOLVER.md): chi2
   along the permanent set, the other parameters held, reads 851-860 over 0.014-0.022 with
   bumps of 5-10 between neighbours 0.001 apart, the size of the 9 that bounds a 3-sigma
-  region; a fit that went on from a better region probe found lower chi2 (1 to 3 points of a
-  trial) farther from the hidden parameters, whose unwidened intervals then missed them.
+  region. Letting a fit go on from a region probe that beat its centre (tried, not kept) found
+  lower chi2 farther from the hidden parameters (compaction's radius 57.0 mm for 50,
+  strain_rate_hardening's exponent 8.7 for 4), and the unwidened intervals there missed them.
 """
 
 from __future__ import annotations
