@@ -5,7 +5,7 @@ Run from the repository root:
 ``.venv/bin/python benchmarks/vc_convergence.py [--scales 1 0.5 0.35] [--contact-damping Z]``.
 
 For each mesh_scale: the BFD peak, the muscle layer's maximum compression, and VClocal,max
-read three ways from the same D_local history (``solver.outputs.vc_local``): as RESULT.md
+read four ways from the same D_local history (``solver.outputs.vc_local``): as RESULT.md
 defines it (no filter, the maximum of VC(t) at any instant), only at compressing instants
 (D_local > 0 and dD_local/dt > 0), and after the SAE J211-1 CFC 1000 and 600 filters; then the
 peak compression rate and the peak velocities of the muscle's outer surface node and of the
@@ -30,21 +30,25 @@ sys.path.insert(0, str(ROOT))
 import numpy as np  # noqa: E402
 
 from solver import assembly, parse_spec, simulate  # noqa: E402
-from solver.outputs.vc_local import compression_history, compression_rate  # noqa: E402
+from solver.outputs.vc_local import (  # noqa: E402
+    compression_history,
+    compression_rate,
+    vc_local_history,
+)
 
 SPEC = ROOT / "examples" / "paper_b1.json"
 EARLY_US = 300  # the contact phase over which the surface node and the back face are compared
 
 
-def vc_readings(hist, d0_m: float) -> dict[str, float]:
+def vc_readings(hist, d0_mm: float) -> dict[str, float]:
     """VClocal,max (m/s) read from one history: raw, compressing instants only, CFC 1000, 600."""
     out = {}
     for label, cfc in (("raw", None), ("cfc1000", 1000.0), ("cfc600", 600.0)):
-        d = compression_history(hist, cfc)
-        rate = compression_rate(d, hist.dt_s)
-        vc = rate * d / d0_m
+        vc = vc_local_history(hist, d0_mm, cfc)
         out[label] = float(np.max(vc))
         if cfc is None:
+            d = compression_history(hist)
+            rate = compression_rate(d, hist.dt_s)
             out["raw_compressing"] = float(np.max(np.where((d > 0) & (rate > 0), vc, 0.0)))
             out["rate_max_m_s"] = float(np.max(rate))
     return out
@@ -70,13 +74,12 @@ def run(scale: float) -> dict[str, float]:
     result = simulate(parse_spec(data))
     wall = time.perf_counter() - t
     s, hist = result.summary, result.histories[0]
-    d0_m = 1e-3 * s["vc_local"]["d0_mm"]
     return {
         "scale": scale,
         "wall_s": wall,
         "bfd_mm": s["bfd"]["peak_mm"],
         "compression_mm": s["vc_local"]["max_compression_mm"],
-        **vc_readings(hist, d0_m),
+        **vc_readings(hist, s["vc_local"]["d0_mm"]),
         **surface_figures(hist),
     }
 
