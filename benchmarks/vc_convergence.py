@@ -12,7 +12,11 @@ peak compression rate and the peak velocities of the muscle's outer surface node
 laminate's back face on the axis, from first contact to 300 us, with the RMS of their
 difference. ``--contact-damping`` replaces the contact's closing-only dashpot ratio
 (``solver.assembly.CONTACT_DAMPING_RATIO``, 0.1 stored) for the run, to measure how much of
-the spread is the surface node rebounding off the penalty contact. Mesh 0.25 takes about
+the spread is the surface node rebounding off the penalty contact. ``--laminate-factor F``
+scales the laminate's segment length (``solver.assembly.PLATE_SEGMENT_M``) and
+``--inner-refine R_MM Z_MM`` halves the tissue's elements inside r < R_MM and z < Z_MM (so at
+every radius for the depth: the tissue mesh is structured), both at every mesh_scale, to
+measure where the refinement has to go (docs/SOLVER.md, known limits). Mesh 0.25 takes about
 45 s, 0.35 about 15 s, 0.5 about 5 s on one core.
 """
 
@@ -84,14 +88,44 @@ def run(scale: float) -> dict[str, float]:
     }
 
 
+def halved_inside(edges: np.ndarray, limit_m: float) -> np.ndarray:
+    """``edges`` with every interval that ends at or inside ``limit_m`` split in two."""
+    out = [float(edges[0])]
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        if hi <= limit_m + 1e-9:
+            out.append(0.5 * (lo + hi))
+        out.append(float(hi))
+    return np.asarray(out)
+
+
+def refine_inner(r_mm: float, z_mm: float) -> None:
+    """Make the solver's tissue mesh halve its elements inside r < r_mm and z < z_mm."""
+    edges = assembly.mesh_edges
+
+    def patched(geom, mesh_scale):
+        r, z = edges(geom, mesh_scale)
+        return halved_inside(r, 1e-3 * r_mm), halved_inside(z, 1e-3 * z_mm)
+
+    assembly.mesh_edges = patched
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scales", type=float, nargs="+", default=[1.0, 0.5, 0.35])
     ap.add_argument("--contact-damping", type=float, default=None)
+    ap.add_argument("--laminate-factor", type=float, default=1.0)
+    ap.add_argument("--inner-refine", type=float, nargs=2, metavar=("R_MM", "Z_MM"))
     args = ap.parse_args()
     if args.contact_damping is not None:
         assembly.CONTACT_DAMPING_RATIO = args.contact_damping
-    print(f"contact damping ratio {assembly.CONTACT_DAMPING_RATIO} (closing-only)")
+    assembly.PLATE_SEGMENT_M *= args.laminate_factor
+    if args.inner_refine:
+        refine_inner(*args.inner_refine)
+    print(
+        f"contact damping ratio {assembly.CONTACT_DAMPING_RATIO} (closing-only), laminate "
+        f"segment {1e3 * assembly.PLATE_SEGMENT_M:.3g} mm at mesh_scale 1, inner refinement "
+        f"{args.inner_refine or 'none'} (mm)"
+    )
     cols = [
         ("scale", "{:.2f}"),
         ("bfd_mm", "{:.3f}"),

@@ -30,6 +30,7 @@ import json
 import sys
 from datetime import date
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from calibration_armour import (
@@ -63,6 +64,7 @@ from calibration_tissue import (
     TRIES,
     calibrate_filling,
     calibrate_tissue,
+    filling_reading,
     fine_mesh_ok,
     thorax_rows_in_band,
     trend_checks,
@@ -91,64 +93,105 @@ def strip_provisional(source: str) -> str:
     return source if k < 0 else source[:k]
 
 
-def write(
-    values: dict[str, float],
-    stage_of: dict[str, str],
-    rows: list[dict],
-    checks: dict[str, dict] | None = None,
-) -> list[Path]:
-    """Write values and ``calibrated`` records into the preset files; ``checks[stage]`` (the
-    constraints a stage's value was accepted under, as measured) goes into its records."""
-    result = {r["quantity"]: r["value"] for r in rows}
-    targets = {
-        "armour": f"free-standing BFD peak {BFD_TARGET_MM} mm (mean-normalised reading; "
-        f"range-normalised {BFD_RANGE_READING_MM} mm not used; band 37-60 mm) at "
-        f"{BFD_TIME_US:g} us (band 1000-1300 us); "
-        "no tensile ply failure; E_m 0.5-5 GPa (paper_targets.json bfd)",
-        "filling": f"filling-block indentation {INDENT_TARGET_MM:.2f} mm (band 52.7-66.1 mm; "
-        "paper_targets.json filling_indentation)",
-        "tissue": "thorax bands of paper_targets.json (vc_local, attenuation_pct, "
-        "stage_III_events_us), least squares in band half-widths",
-    }
-    keys = {
+TARGETS_TEXT = {
+    "armour": f"free-standing BFD peak {BFD_TARGET_MM} mm (mean-normalised reading; "
+    f"range-normalised {BFD_RANGE_READING_MM} mm not used; band 37-60 mm) at "
+    f"{BFD_TIME_US:g} us (band 1000-1300 us); "
+    "no tensile ply failure; E_m 0.5-5 GPa (paper_targets.json bfd)",
+    "filling": f"filling-block indentation {INDENT_TARGET_MM:.2f} mm (band 52.7-66.1 mm; "
+    "paper_targets.json filling_indentation)",
+    "tissue": "thorax bands of paper_targets.json (vc_local, attenuation_pct, "
+    "stage_III_events_us), least squares in band half-widths",
+}
+METHOD_TEXT = {
+    "armour": f"scipy.optimize.differential_evolution, seed {SEED}, unit cube on the ranges",
+    "filling": "log grid over the range and bisection on the body mesh's validity "
+    "(untangled runs only)",
+    "tissue": f"scipy.optimize.differential_evolution, seed {SEED}, sobol init",
+}
+
+
+def _row_keys(stage: str, rows: list[dict]) -> list[str]:
+    """The paper-table rows a stage is calibrated against."""
+    if stage == "tissue":
+        return [r["quantity"] for r in rows if r["setup"] == "thorax"]
+    return {
         "armour": ["bfd_peak_mm", "bfd_time_to_peak_us"],
         "filling": ["filling_indentation_mm"],
-        "tissue": [r["quantity"] for r in rows if r["setup"] == "thorax"],
-    }
-    method = {
-        "armour": f"scipy.optimize.differential_evolution, seed {SEED}, unit cube on the ranges",
-        "filling": "log grid over the range and bisection on the body mesh's validity "
-        "(untangled runs only)",
-        "tissue": f"scipy.optimize.differential_evolution, seed {SEED}, sobol init",
-    }
-    files: dict[tuple[str, str], dict] = {}
-    for name, value in values.items():
-        stage = stage_of[name]
-        kind, preset, path, _ = ALL[name]
-        for k, p, pa in [(kind, preset, path), *TIES.get(name, [])]:
-            data = files.setdefault((k, p), presets.load(k, p))
-            e = _entry(data, pa)
-            e["value"] = float(value)  # full precision: the record must reproduce
-            e["source"] = strip_provisional(e["source"])
-            e["calibrated"] = {
-                "stage": stage,
-                "target": targets[stage],
-                "range": [e["min"], e["max"]],
-                "value": e["value"],
-                "result": {q: result.get(q) for q in keys[stage]},
-                "method": method[stage] + "; tools/calibrate.py",
-                "date": date.today().isoformat(),
-            }
-            if checks and stage in checks:
-                e["calibrated"]["checks"] = checks[stage]
-            if (k, p, pa) != (kind, preset, path):
-                e["calibrated"]["note"] = f"tied to {preset}:{path}"
+    }[stage]
+
+
+def _record_entries(name: str, files: dict[tuple[str, str], dict]):
+    """The preset entries of parameter ``name`` and of the entries tied to it, with a note for
+    the tied ones; the files they sit in are loaded once into ``files``."""
+    kind, preset, path, _ = ALL[name]
+    for k, p, pa in [(kind, preset, path), *TIES.get(name, [])]:
+        data = files.setdefault((k, p), presets.load(k, p))
+        note = f"tied to {preset}:{path}" if (k, p, pa) != (kind, preset, path) else None
+        yield _entry(data, pa), note
+
+
+def _save(files: dict[tuple[str, str], dict]) -> list[Path]:
     out = []
     for (k, p), data in files.items():
         f = PRESETS / k / f"{p}.json"
         f.write_text(json.dumps(data, indent=2) + "\n")
         out.append(f)
     return out
+
+
+def write(
+    values: dict[str, float],
+    stage_of: dict[str, str],
+    rows: list[dict],
+    checks: dict[str, dict] | None = None,
+    declined: dict[str, dict] | None = None,
+) -> list[Path]:
+    """Write values and ``calibrated`` records into the preset files; ``checks[stage]`` (the
+    constraints a stage's value was accepted under, as measured) goes into its records.
+
+    ``declined[stage]`` (``{"found", "rows", "reason", "checks"}``) is a stage that ran and whose
+    best value was not taken: its entries keep their values and get a record with
+    ``"taken": false``, the value the stage found, the rows it gave there and why it was not
+    taken, so the file says that the stored value is the calibration's outcome, not a guess.
+    """
+    result = {r["quantity"]: r["value"] for r in rows}
+    files: dict[tuple[str, str], dict] = {}
+
+    def record(name: str, stage: str, value: float | None, extra: dict[str, Any]) -> None:
+        """The ``calibrated`` record of ``name`` and its tied entries; ``value`` is written
+        into them when given (a taken stage), else they keep theirs."""
+        for e, note in _record_entries(name, files):
+            if value is not None:
+                e["value"] = float(value)  # full precision: the record must reproduce
+            e["source"] = strip_provisional(e["source"])
+            e["calibrated"] = {
+                "stage": stage,
+                "taken": value is not None,
+                "target": TARGETS_TEXT[stage],
+                "range": [e["min"], e["max"]],
+                "value": e["value"],
+                "result": {q: result.get(q) for q in _row_keys(stage, rows)},
+                **extra,
+                "method": METHOD_TEXT[stage] + "; tools/calibrate.py",
+                "date": date.today().isoformat(),
+            }
+            if note:
+                e["calibrated"]["note"] = note
+
+    for name, value in values.items():
+        stage = stage_of[name]
+        record(name, stage, value, {"checks": checks[stage]} if checks and stage in checks else {})
+    for stage, d in (declined or {}).items():
+        found_rows = {r["quantity"]: r["value"] for r in d["rows"]}
+        for name, found in d["found"].items():
+            record(name, stage, None, {
+                "found": float(found),
+                "result_found": {q: found_rows.get(q) for q in _row_keys(stage, d["rows"])},
+                "reason": d["reason"],
+                "checks": d["checks"],
+            })  # fmt: skip
+    return _save(files)
 
 
 def main() -> None:
@@ -211,18 +254,49 @@ def main() -> None:
         values.update(found)
         stage_of.update(dict.fromkeys(found, "armour"))
         log("armour", found)
+    declined: dict[str, dict] = {}  # stages that ran and whose best value was not taken
     if "filling" in stages:
-        found, checks["filling"] = calibrate_filling(values)
-        values.update(found)
-        stage_of.update(dict.fromkeys(found, "filling"))
+        # like the tissue stage's rule below: the value is taken only when it brings the
+        # block's row into its band; a value that leaves it out moves the reviewed filling (one
+        # material with the thorax's) for nothing
+        found, filling_checks = calibrate_filling(values)
         log("filling", found)
+        if filling_checks["in_band"]:
+            values.update(found)
+            stage_of.update(dict.fromkeys(found, "filling"))
+            checks["filling"] = filling_checks
+        else:
+            best = filling_checks["best_untangled"]
+            lo_b, hi_b = filling_checks["band_mm"]
+            stored = filling_reading(values, values["filling_g_pa"])
+            stored_text = (
+                f"; the stored G {stored['g_pa'] / 1e6:.3g} MPa reads "
+                f"{stored['indentation_mm']:.1f} mm"
+                + ("" if stored["valid"] else " from a tangled mesh, which does not count")
+            )
+            declined["filling"] = {
+                "found": found,
+                "rows": [{"quantity": "filling_indentation_mm", "value": best["indentation_mm"]}],
+                "reason": (
+                    f"the best untangled filling, G {best['g_pa'] / 1e6:.3g} MPa, reads "
+                    f"{best['indentation_mm']:.1f} mm, outside the band {lo_b:.1f}-{hi_b:.1f} mm: "
+                    "it brings no row into band, so the stored value stays (the softer "
+                    "fillings that reach the band tangle the block's mesh; docs/SOLVER.md)"
+                    + stored_text
+                ),
+                "checks": {**filling_checks, "stored_reading": stored},
+            }
+            print(f"filling value not taken: {declined['filling']['reason']}", file=sys.stderr)
     if "tissue" in stages:
         # the paper's trends are constraints: the best candidate that keeps all of them and the
         # thorax's mesh convergence (BFD peak and compression, as for the armour), and it must
         # bring more of the thorax's rows into their bands than the stored tissues do
         stored_in_band = thorax_rows_in_band(values)
         tissue_why = "no tissue candidate keeps the paper's trends and the thorax's convergence"
-        for k, (found, misfit) in enumerate(calibrate_tissue(values, args.tissue_maxiter)[:TRIES]):
+        candidates = calibrate_tissue(values, args.tissue_maxiter)
+        compared: dict[str, Any] = {"found": candidates[0][0], "checks": {
+            "candidate_rank": 0, "misfit": candidates[0][1]}}  # fmt: skip
+        for k, (found, misfit) in enumerate(candidates[:TRIES]):
             trends = trend_checks({**values, **found})
             conv = thorax_converges({**values, **found}) if trends["ok"] else {"ok": False}
             log(f"tissue candidate {k}", {**found, "misfit": misfit, "trends": trends,
@@ -230,6 +304,10 @@ def main() -> None:
             if not (trends["ok"] and conv["ok"]):
                 continue
             in_band = thorax_rows_in_band({**values, **found})
+            compared = {"found": found, "checks": {
+                "candidate_rank": k, "misfit": misfit, "thorax_rows_in_band": in_band,
+                "stored_thorax_rows_in_band": stored_in_band, "trends": trends,
+                "thorax_mesh_1_vs_0.5": conv}}  # fmt: skip
             if in_band <= stored_in_band:
                 tissue_why = (
                     f"the best tissue candidate that keeps the trends and the convergence "
@@ -250,6 +328,13 @@ def main() -> None:
             break
         if tissue_why:
             print(f"tissue values not taken: {tissue_why}", file=sys.stderr)
+            declined["tissue"] = {
+                **compared,
+                "rows": compare_with_paper(
+                    thorax=run("thorax", {**values, **compared["found"]}).summary,
+                    free_standing=None, filling_block=None),
+                "reason": tissue_why,
+            }  # fmt: skip
     rows = table(values)
     print(json.dumps({"values": values, "trends": trend_checks(values)}, indent=2, default=float))
     print(format_paper_table(rows), file=sys.stderr)
@@ -261,8 +346,8 @@ def main() -> None:
         # mesh_scale 0.5 (tests/verification/test_convergence.py), so it is reported, not written
         print("not written: the paper's thorax fails at mesh_scale 0.5 with these values",
               file=sys.stderr)  # fmt: skip
-    elif args.write and stage_of:
-        for f in write({n: values[n] for n in stage_of}, stage_of, rows, checks):
+    elif args.write and (stage_of or declined):
+        for f in write({n: values[n] for n in stage_of}, stage_of, rows, checks, declined):
             print(f"wrote {f.relative_to(ROOT)}", file=sys.stderr)
 
 

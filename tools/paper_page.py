@@ -40,7 +40,8 @@ NOTES = """\
   solves on both meshes, about 5 minutes on one core, then the candidates' checks). The
   values and their records (target, range, value, result, method and the checks below) are in
   `type53_api.json`, `sic.json` and `uhmwpe.json`; the filling and the tissues keep their
-  provisional values (the next two items say why). The free-standing case is read over 3 ms
+  values, with a record of the stage that ran and why its value was not taken (the next two
+  items). The free-standing case is read over 3 ms
   and its peak counts only when the BFD springs back (falls by 5 % within 500 us). A
   candidate is tried when both meshes put the peak and its time inside their bands (the
   misfit to 45 mm and 1100 us only orders them), and written when the paper's thorax
@@ -69,45 +70,46 @@ NOTES = """\
   (docs/SOLVER.md): the memory had rebuilt the still-loaded laminate at 600 us as a 5.8 mm
   stress-free dent. compaction's default permanent set was recalibrated with it
   (`tools/calibrate_compaction.py`: 0.0063 -> 0.0039).
-- The filling stage runs and is not written (2026-12-18, `tools/calibrate.py filling`): only
-  runs whose body mesh stays untangled count. A log grid of 13 values over the filling's range
-  (10 kPa-10 MPa) and six bisections at the tangling threshold give G = 1.46 MPa, the
-  softest untangled filling, with an indentation of 15.4 mm (the BFD on the block peaks at
-  10.6 mm at 185 us; the surface then runs on to its deepest at 392 us) against
-  52.7-66.1 mm. Below about 1.45 MPa the block's surface leaves the plate and runs on into
-  the block by its own inertia, and the one-point Lagrangian mesh on the axis folds into
+- The filling stage ran and its value is not taken (2026-12-20, `tools/calibrate.py filling
+  --write`): only runs whose body mesh stays untangled count. A log grid of 13 values over the
+  filling's range (10 kPa-10 MPa) and six bisections at the tangling threshold give G =
+  1.46 MPa, the softest untangled filling, with an indentation of 15.4 mm (the BFD on the
+  block peaks at 10.6 mm at 185 us; the surface then runs on to its deepest at 392 us)
+  against 52.7-66.1 mm. Below about 1.45 MPa the block's surface leaves the plate and runs on
+  into the block by its own inertia, and the one-point Lagrangian mesh on the axis folds into
   bow-ties (1 to 22 elements); those runs read 17-57 mm, the tangled node's depth, and do not
   count (the stored 0.3 MPa reads 44.1 mm that way, and the table marks it). That the softest
   fillings read 54-57 mm suggests the paper's indentation is such a temporary cavity, which
-  needs a remapping (ALE) mesh to follow (docs/SOLVER.md). The filling is one material with
-  the thorax's cavity filling; at 1.46 MPa the paper's thorax moves by under 1 % in every
-  row (VClocal,max 20.37 -> 20.39 m/s, sternum ratio 20.0 -> 20.2 %), but two hidden-effect
-  diagnoses then miss (`tissue_viscoelasticity`'s fit leaves the BFD's NRMSE at 4.22 %
-  against its bound 3.44 %; compaction on the sequence fits a permanent set of 0.0011
-  [0, 0.0159] against the hidden 0.02), so it is not written. What makes them miss
-  (measured 2026-12-20). `tissue_viscoelasticity`'s fit is the likelihood's optimum: chi2
-  278.7 against 300.3 at the hidden point. The coarse model reaches the fine lung pressure
-  only with more relaxation (g1 5.49 MPa for the hidden 4.0) and gives up BFD for it; the
-  BFD's share of chi2 is 20.6 for its 22 whitened samples. So it is the per-channel NRMSE
-  bound that the fit misses, not the likelihood. Compaction's fit stops at chi2 929.5 while
-  the hidden point reads 907.8: along the permanent set chi2 bumps by about 10 between
-  neighbours 0.001 apart (docs/SOLVER.md).
-- The tissue stage runs and is not written. `tools/calibrate.py filling tissue
-  --tissue-maxiter 10` (with the filling at 1.46 MPa; differential evolution, seed 1,
-  popsize 3 over the 8 tissue parameters, 264 thorax solves, about 15 minutes on one core)
-  found, as its best candidate
-  that keeps the four trends and the thorax's convergence: muscle G 8.21 MPa (10 kPa-10 MPa),
-  lung K0 3.22 MPa (0.1-5), mu_max 0.664 (0.5-0.8), lung viscosity 2.50 Pa s (0.01-10),
-  heart curve scale 0.702 (0.5-2), sternum ring 30.8-51.8 mm (inner 20-80, outer 30-100),
-  outer offset 81.7 mm (60-120). It lowers the misfit from 596 to 489 (VClocal,max 20.4 ->
-  12.9 m/s, compression 7.87 -> 7.27 mm, sternum ratio 20.2 -> 23.3 %, lung 99.7 -> 99.2 %,
-  heart 98.7 -> 98.4 %, stage-III margin -43 -> -3 us) but brings no row into its band; it
-  makes VClocal,max's mesh difference -37.6 % (12.9 / 20.7 m/s), and it leaves the
-  compaction effect's permanent set nearly unobservable on the hidden-effect sequence (chi2
-  823 at permanent set 0, 827 at the hidden 0.02), so that test's diagnosis ranks
-  strain_rate_hardening first. The stage now takes a candidate only when it brings more
-  thorax rows into their bands than the stored tissues; the tissues keep their provisional
-  values.
+  needs a remapping (ALE) mesh to follow (docs/SOLVER.md). The stage's rule is the tissue
+  stage's: a value is taken only when it brings its row into the band, and 15.4 mm does not,
+  so the filling keeps 0.3 MPa and its entries (the block's and, tied to it, the thorax's
+  cavity filling: one material) carry a `calibrated` record with `"taken": false`, the value
+  found, its reading, the grid and the reason. Taken, 1.46 MPa would move the paper's thorax
+  by under 1 % in every row (VClocal,max 20.37 -> 20.39 m/s, sternum ratio 20.0 -> 20.2 %)
+  and would cost two hidden-effect diagnoses their margins (measured 2026-12-20:
+  `tissue_viscoelasticity`'s fit, the likelihood's optimum at chi2 278.7 against 300.3 at the
+  hidden point, leaves the BFD's NRMSE at 4.22 % against its bound 3.44 %; compaction's fit on
+  the sequence stops at chi2 929.5 near a permanent set of 0.002 while the hidden 0.02 reads
+  907.8, chi2 bumping by about 10 between permanent sets 0.001 apart; docs/SOLVER.md).
+- The tissue stage ran and its values are not taken (2026-12-20, `tools/calibrate.py filling
+  tissue --tissue-maxiter 10 --write`, with the stored filling; differential evolution, seed
+  1, popsize 3 over the 8 tissue parameters, 264 thorax solves, 16 minutes on one core). Of
+  its four best candidates the first two fail the trends' runs (the ledger off by 9.45 % at
+  1330 us; a lung element inverted at 1282 us) and the third, misfit 514.6 against the stored
+  597.7, keeps the four trends (ribs as muscle cut the lung's positive peak by 59.2 %) and the
+  thorax's convergence (BFD +0.1 %, compression +0.8 %; VClocal,max -16.7 %): muscle G
+  8.26 MPa (10 kPa-10 MPa), lung K0 1.84 MPa (0.1-5), mu_max 0.518 (0.5-0.8), lung viscosity
+  0.723 Pa s (0.01-10), heart curve scale 1.57 (0.5-2), sternum ring 24.8-53.9 mm (inner
+  20-80, outer 30-100), outer offset 91.0 mm (60-120). It moves VClocal,max 20.4 -> 13.4 m/s,
+  the compression 7.86 -> 7.04 mm, the sternum ratio 20.0 -> 23.4 %, the heart's attenuation
+  98.8 -> 98.4 % and the stage-III onsets to 29 / 116 / 76 us (29 / 132 / 87 stored), and
+  brings no row into its band, as the stored tissues have none. The stage takes a candidate
+  only when it brings more thorax rows into their bands than the stored tissues (a lower
+  misfit with none in band is not worth moving the reviewed values: the 2026-12-18 run's best,
+  misfit 489 with no row in band, left the compaction effect's permanent set nearly
+  unobservable on the hidden-effect sequence), so the tissues keep their values, and each of
+  the 8 entries carries a `calibrated` record with `"taken": false`, the value found, the
+  thorax rows at both points, the candidate's checks and the reason.
 - The provisional armour (draw-in flow stress at its 5 MPa bound) did not peak: its BFD still
   rose at 3 ms (41.0 mm at 1600 us, 45.8 mm at 3000 us), the deformation spreading as a
   plastic hinge at about sqrt(T / m_areal) = 37 m/s. A peak near 1.1 ms needs a faster hinge

@@ -18,8 +18,9 @@ from solver.paper import paper_summaries
 INSIDE_BANDS = ("bfd_peak_mm", "bfd_time_to_peak_us")
 # The armour stage of tools/calibrate.py is written (seed 1, 2026-12-18: projectile, strike face
 # and laminate; the records are in the preset files): the insert alone peaks at 45.0 mm at
-# 1176 us and springs back, on both meshes. The filling and tissue parameters keep their
-# provisional values. These are the other rows' numbers with those presets: the value and the
+# 1176 us and springs back, on both meshes. The filling and tissue stages ran (2026-12-20) and
+# their best values were not taken (no row into band; the records say so), so those entries
+# keep their values. These are the other rows' numbers with those presets: the value and the
 # absolute floor of its tolerance. docs/PAPER.md says which mechanism keeps each one out of its
 # band, and what the ranges can reach (tools/calibrate.py reach).
 BEST_FIT: dict[str, tuple[float, float]] = {
