@@ -99,7 +99,7 @@ def subsystem_figures(model, repeats: int = 200) -> dict:
     args_p = (p.r0, model.px, np.zeros(p.n_nodes), pv, np.zeros(p.n_nodes), seg, p.params, 1e-8,
               pf, pm, led, seg_out)  # fmt: skip
     args_c = (model.px, pv, pf, model.half_thickness, tx, tv, tf, model.surf, model.kc,
-              model.cc, model.gap0, 1e-8, led, 4)  # fmt: skip
+              model.cc, model.gap0, 1e-8, led, 4, np.zeros(1))  # fmt: skip
     proj = model.proj.copy()
     args_r = (proj, model.proj_params, 10.0, 0.1, 1e-8, led)
     out = {}

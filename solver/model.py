@@ -185,13 +185,15 @@ def run_shot(
     clock = tl.new_clock(t_end, solver["tssfac"])
     dt_extra = min(model.dt_contact, source_stable_dt(model))
     q1, q2 = solver["q1"], solver["q2"]
+    contact_potential = np.zeros(1)  # the contact's stored penalty energy (contact.py)
     args_state = (
         model.proj, model.proj_params, plate.r0, model.px, model.px0, ppsi, pv, pvpsi,
         plate.mass, plate.mass_psi, model.pfix, pseg, plate.params, pf, pfc, pm_psi, pseg_out,
         model.half_thickness, model.has_tissue, tx, model.tx0, tv, model.tm, model.tfix,
         model.tconn, model.tmat, model.tmat_table, st["stress"], st["hist"], st["hg"], tf,
         st["elem_pressure"], st["elem_vm"], st["status"], model.surf, model.kc, model.cc,
-        model.gap0, q1, q2, HOURGLASS_COEFFICIENT, ledger, ledger_n, model.source, probe_kind,
+        model.gap0, contact_potential, q1, q2, HOURGLASS_COEFFICIENT, ledger, ledger_n,
+        model.source, probe_kind,
         probe_index, ch_prev, ch_now, out, out_dt, out_next, dt_extra,
     )  # fmt: skip
     # initial force evaluation (dt = 0: no state change) gives the first stable step
@@ -200,7 +202,8 @@ def run_shot(
         plate.mass, pseg, plate.params, pf, pfc, pm_psi, pseg_out, model.half_thickness,
         model.has_tissue, tx, model.tx0, tv, model.tconn, model.tmat, model.tmat_table,
         st["stress"], st["hist"], st["hg"], tf, st["elem_pressure"], st["elem_vm"], st["status"],
-        model.surf, model.kc, model.cc, model.gap0, q1, q2, HOURGLASS_COEFFICIENT, ledger,
+        model.surf, model.kc, model.cc, model.gap0, contact_potential, q1, q2,
+        HOURGLASS_COEFFICIENT, ledger,
         model.source, 0.0, dt_extra,
     )  # fmt: skip
     dt_first = clock[tl.CL_DT_RAW] * solver["tssfac"]

@@ -78,7 +78,7 @@ NOTES = """\
   against 52.7-66.1 mm. Below about 1.45 MPa the block's surface leaves the plate and runs on
   into the block by its own inertia, and the one-point Lagrangian mesh on the axis folds into
   bow-ties (1 to 22 elements); those runs read 17-57 mm, the tangled node's depth, and do not
-  count (the stored 0.3 MPa reads 44.1 mm that way, and the table marks it). That the softest
+  count (the stored 0.3 MPa reads 44.2 mm that way, and the table marks it). That the softest
   fillings read 54-57 mm suggests the paper's indentation is such a temporary cavity, which
   needs a remapping (ALE) mesh to follow (docs/SOLVER.md). The stage's rule is the tissue
   stage's: a value is taken only when it brings its row into the band, and 15.4 mm does not,
@@ -92,24 +92,28 @@ NOTES = """\
   the sequence stops at chi2 929.5 near a permanent set of 0.002 while the hidden 0.02 reads
   907.8, chi2 bumping by about 10 between permanent sets 0.001 apart; docs/SOLVER.md).
 - The tissue stage ran and its values are not taken (2026-12-20, `tools/calibrate.py filling
-  tissue --tissue-maxiter 10 --write`, with the stored filling; differential evolution, seed
-  1, popsize 3 over the 8 tissue parameters, 264 thorax solves, 16 minutes on one core). Of
-  its four best candidates the first two fail the trends' runs (the ledger off by 9.45 % at
-  1330 us; a lung element inverted at 1282 us) and the third, misfit 514.6 against the stored
-  597.7, keeps the four trends (ribs as muscle cut the lung's positive peak by 59.2 %) and the
-  thorax's convergence (BFD +0.1 %, compression +0.8 %; VClocal,max -16.7 %): muscle G
-  8.26 MPa (10 kPa-10 MPa), lung K0 1.84 MPa (0.1-5), mu_max 0.518 (0.5-0.8), lung viscosity
-  0.723 Pa s (0.01-10), heart curve scale 1.57 (0.5-2), sternum ring 24.8-53.9 mm (inner
-  20-80, outer 30-100), outer offset 91.0 mm (60-120). It moves VClocal,max 20.4 -> 13.4 m/s,
-  the compression 7.86 -> 7.04 mm, the sternum ratio 20.0 -> 23.4 %, the heart's attenuation
-  98.8 -> 98.4 % and the stage-III onsets to 29 / 116 / 76 us (29 / 132 / 87 stored), and
-  brings no row into its band, as the stored tissues have none. The stage takes a candidate
-  only when it brings more thorax rows into their bands than the stored tissues (a lower
-  misfit with none in band is not worth moving the reviewed values: the 2026-12-18 run's best,
-  misfit 489 with no row in band, left the compaction effect's permanent set nearly
-  unobservable on the hidden-effect sequence), so the tissues keep their values, and each of
-  the 8 entries carries a `calibrated` record with `"taken": false`, the value found, the
-  thorax rows at both points, the candidate's checks and the reason.
+  tissue --tissue-maxiter 10 --write`, with the stored filling and after the insert's rim and
+  the contact ledger were fixed; differential evolution, seed 1, popsize 3 over the 8 tissue
+  parameters, 264 thorax solves, about 15 minutes on one core). Its best candidate, misfit
+  486.6 against the stored 597.7, keeps the four trends (ribs as muscle cut the lung's
+  positive peak by 52.7 %) and the thorax's convergence (BFD +0.2 %, compression +0.1 %;
+  VClocal,max -23.6 %): muscle G 6.83 MPa (10 kPa-10 MPa), lung K0 2.38 MPa (0.1-5),
+  mu_max 0.765 (0.5-0.8), lung viscosity 0.683 Pa s (0.01-10), heart curve scale 0.846
+  (0.5-2), sternum ring 22.2-37.4 mm (inner 20-80, outer 30-100), outer offset 70.8 mm
+  (60-120). It moves VClocal,max 20.4 -> 12.6 m/s, the compression 7.86 -> 7.46 mm, the
+  sternum ratio 20.0 -> 49.4 % (past the band's 45.3), the heart's attenuation 98.8 -> 97.7 %
+  and the stage-III onsets to 29 / 111 / 99 us (29 / 132 / 87 stored), and brings no row into
+  its band, as the stored tissues have none. The stage takes a candidate only when it brings
+  more thorax rows into their bands than the stored tissues (a lower misfit with none in band
+  is not worth moving the reviewed values: the 2026-12-18 run's best, misfit 489 with no row
+  in band, left the compaction effect's permanent set nearly unobservable on the hidden-effect
+  sequence), so the tissues keep their values, and each of the 8 entries carries a
+  `calibrated` record with `"taken": false`, the value found, the thorax rows at both points,
+  the candidate's checks and the reason. An earlier run the same day, before the rim, lost
+  its two best candidates to failed trend runs (the insert's edge broke the ledger, 9.45 % at
+  1330 us; a lung element inverted at 1282 us, lung viscosity 0.047 Pa s) and took the third
+  (misfit 514.6, no row in band); the differential evolution's path depends on such failures,
+  so the two runs' candidates differ.
 - The provisional armour (draw-in flow stress at its 5 MPa bound) did not peak: its BFD still
   rose at 3 ms (41.0 mm at 1600 us, 45.8 mm at 3000 us), the deformation spreading as a
   plastic hinge at about sqrt(T / m_areal) = 37 m/s. A peak near 1.1 ms needs a faster hinge

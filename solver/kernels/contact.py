@@ -12,17 +12,27 @@ The penalty stiffness follows LS-DYNA's segment rule k = s M A^2 / V with M = K 
 the surface element and A its tributary area (LS-DYNA Theory Manual, contact penalty).
 An initial gap profile (standoff, curvature mismatch, trauma pad) enters through ``gap0``.
 
-The insert's edge: beyond the plate's last node there is no back face, and a free edge pressed
-into the body leaves the tissue just outside it standing proud of the face (1-2 mm with a
-stiff laminate). With a full-strength face up to the edge, a node sliding in under it met that
-whole overlap in one step, a potential step of 1/2 k g^2 that the run got for nothing (a fine-
-mesh thorax released 1.5 kJ at 1.3 ms, the fine compaction sequence 0.28 kJ). Across the last
-segment the penalty therefore fades, ``phi = 1 - w`` (w the position along the segment), so
-the potential ``1/2 phi k g^2`` is continuous there; its radial derivative adds
-``+1/2 k g^2 / dr`` to the node's radial force (the edge's corner pushing the tissue out) and
-the same with opposite sign to the segment's nodes, split by the weights, which is the exact
-gradient with respect to their radii [A: a smoothed segment end, in the spirit of LS-DYNA's
-segment-extension and penetration-release rules].
+The insert's edge is a corner of the laminate: its rim, the face r = R_edge between the back
+and the front face, is a contact face too. A tissue node at r_j < R_edge with overlap g > 0
+is inside the laminate, and it is pushed out through the nearer of the two faces [L: the
+closest-point projection of node-to-surface contact, Wriggers, Computational Contact
+Mechanics, 2nd ed., Springer 2006, ch. 4]: through the back face when g <= R_edge - r_j (the
+penalty above), or through the rim when the rim is nearer, with the potential ``1/2 k p^2``
+of the rim's penetration ``p = R_edge - r_j``, whose force ``k p`` acts radially outward on
+the node and inward on the plate's edge node (no dashpot there); the rim is taken parallel
+to the shot line, as the back face is offset along it (small slopes at the edge [A]). The
+potential ``1/2 k min(g, p)^2`` is continuous and the forces are its exact gradient. Beyond
+the edge (r_j >= R_edge) nothing touches the node.
+Why the rim: a free edge pressed into the body leaves the tissue just outside it standing
+1-2.5 mm proud of the back face. A node sliding in under the edge from there met its whole
+overlap, a potential of ``1/2 k g^2``, in one step (a fine-mesh thorax released 1.5 kJ at
+1.3 ms, the fine compaction sequence 0.28 kJ). Fading the penalty across the last segment
+made that potential continuous but left it as a ramp 1/2 k g^2 high over one segment, a
+radial force ``1/2 k g^2 / dr`` that a node entering at tens of m/s crossed in a fraction of a
+step: a node with 2.55 mm of overlap entering at 30 m/s left at 122 m/s, and a tissue
+candidate of the calibration broke the ledger by 9.45 % at 1.3 ms that way (2026-12-20). The
+rim's penetration starts at zero where a node first touches it, so its spring is the back
+face's spring turned on its side, inside the same stable step [A].
 """
 
 from __future__ import annotations
@@ -73,22 +83,39 @@ def contact_forces(
     dt,
     ledger,
     contact_slot,
+    potential,
 ):
     """Add the penalty contact forces to ``plate_f`` and ``tissue_f`` (per radian).
 
     stiffness[j], damping[j]: penalty stiffness (N/m per radian) and a closing-only dashpot
     (N s/m per radian) of surface node j; gap0[j]: initial gap (m) to subtract from the
-    overlap. Books the work of the contact pair in ``ledger[contact_slot]`` (stored penalty
-    energy plus dashpot dissipation). Returns the total contact force (N per radian).
+    overlap. ``ledger[contact_slot]`` holds the energy the contact pair has taken (J per
+    radian): its stored penalty energy, exactly ``sum 1/2 k min(g, p)^2`` at this
+    configuration, plus the dashpot's dissipation (its power times dt). ``potential`` (1,)
+    carries the stored part between calls, so the slot moves by its change. (Booking the
+    springs' power ``F_{n+1} . v_{n+1/2} dt`` instead, a right-point rule, overstates what a
+    stiff contact takes by ``pi omega dt / 2`` of an impact's energy: 38 % for a node of the
+    fine thorax bounced at omega dt = 0.24, 2026-12-20 [A].) Returns the total contact force
+    (N per radian).
     """
     total = 0.0
-    power = 0.0
-    n_seg_last = plate_x.shape[0] - 2
+    power = 0.0  # the dashpot's
+    stored = 0.0
+    edge = plate_x.shape[0] - 1
+    r_edge = plate_x[edge, 0]
     for k in range(surface_nodes.shape[0]):
         j = surface_nodes[k]
         zp, seg, w = plate_back_face_z(plate_x, half_thickness, tissue_x[j, 0])
         g = zp - tissue_x[j, 1] - gap0[k]
         if g <= 0.0:
+            continue
+        p_rim = r_edge - tissue_x[j, 0]
+        if p_rim < g:
+            # the rim is the nearer face: out radially (module doc)
+            fr = stiffness[k] * p_rim
+            tissue_f[j, 0] += fr
+            plate_f[edge, 0] -= fr
+            stored += 0.5 * fr * p_rim
             continue
         vp = (1.0 - w) * plate_v[seg, 1] + w * plate_v[seg + 1, 1]
         vpr = (1.0 - w) * plate_v[seg, 0] + w * plate_v[seg + 1, 0]
@@ -96,15 +123,13 @@ def contact_forces(
         slope = (plate_x[seg + 1, 1] - plate_x[seg, 1]) / dr if dr > 0.0 else 0.0
         closing = vp - tissue_v[j, 1]
         fn = stiffness[k] * g
+        stored += 0.5 * fn * g
         if closing > 0.0:
-            fn += damping[k] * closing
+            f_damp = damping[k] * closing
+            fn += f_damp
+            # absorbed by the pair: minus the power of the dashpot's forces on both bodies
+            power += f_damp * (closing + slope * (tissue_v[j, 0] - vpr))
         fr = -fn * slope
-        if seg == n_seg_last and dr > 0.0:
-            # the insert's edge: the penalty fades to zero across the last segment,
-            # phi = 1 - w, so the potential 1/2 phi k g^2 is continuous there (module doc)
-            phi = 1.0 - w
-            fr = fr * phi + 0.5 * stiffness[k] * g * g / dr
-            fn *= phi
         tissue_f[j, 1] += fn
         tissue_f[j, 0] += fr
         plate_f[seg, 1] -= (1.0 - w) * fn
@@ -112,9 +137,8 @@ def contact_forces(
         plate_f[seg, 0] -= (1.0 - w) * fr
         plate_f[seg + 1, 0] -= w * fr
         total += fn
-        # work absorbed by the contact pair: minus the power of its forces on both bodies
-        power += fn * closing - fr * (tissue_v[j, 0] - vpr)
-    ledger[contact_slot] += power * dt
+    ledger[contact_slot] += stored - potential[0] + power * dt
+    potential[0] = stored
     return total
 
 

@@ -169,6 +169,7 @@ def evaluate_forces(
     kc,
     cc,
     gap0,
+    contact_potential,
     q1,
     q2,
     hg_coef,
@@ -209,7 +210,21 @@ def evaluate_forces(
         )  # fmt: skip
         dt_raw = min(dt_raw, dt_t)
         contact_forces(
-            px, pv, pf, half_thickness, tx, tv, tf, surf, kc, cc, gap0, dt, ledger, CONTACT
+            px,
+            pv,
+            pf,
+            half_thickness,
+            tx,
+            tv,
+            tf,
+            surf,
+            kc,
+            cc,
+            gap0,
+            dt,
+            ledger,
+            CONTACT,
+            contact_potential,
         )
     _apply_sources(source, t, pf, tf, has_tissue, ledger, px, px0, pv, tx, tx0, tv, dt)
     return min(dt_raw, dt_contact)
@@ -257,6 +272,7 @@ def advance(
     kc,
     cc,
     gap0,
+    contact_potential,
     q1,
     q2,
     hg_coef,
@@ -333,7 +349,8 @@ def advance(
             dt, proj, proj_params, pr0, px, px0, ppsi, pv, pvpsi, pm, pseg, pparams, pf, pfc,
             pm_psi, pseg_out, half_thickness, has_tissue, tx, tx0, tv, tconn, tmat, tmat_table,
             tstress,
-            thist, thg, tf, tp, tvm, tstatus, surf, kc, cc, gap0, q1, q2, hg_coef, ledger,
+            thist, thg, tf, tp, tvm, tstatus, surf, kc, cc, gap0, contact_potential, q1, q2,
+            hg_coef, ledger,
             source, t_new, dt_contact,
         )  # fmt: skip
         ledger[ERODED] += (proj[PS_WORK] - work_est) / TWO_PI

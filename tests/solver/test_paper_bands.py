@@ -24,7 +24,7 @@ INSIDE_BANDS = ("bfd_peak_mm", "bfd_time_to_peak_us")
 # absolute floor of its tolerance. docs/PAPER.md says which mechanism keeps each one out of its
 # band, and what the ranges can reach (tools/calibrate.py reach).
 BEST_FIT: dict[str, tuple[float, float]] = {
-    "filling_indentation_mm": (44.07, 5.0),
+    "filling_indentation_mm": (44.19, 5.0),
     "vc_local_max_m_s": (20.37, 0.5),
     "max_compression_mm": (7.862, 0.5),
     "max_compression_velocity_m_s": (178.6, 5.0),
