@@ -194,6 +194,41 @@ def write(
     return _save(files)
 
 
+def filling_decision(values: dict[str, float]) -> tuple[dict, dict | None, dict | None]:
+    """The filling stage and its rule: ``(found, checks, None)`` when the value is taken,
+    ``(found, None, declined)`` when it is not (``write``'s ``declined`` entry).
+
+    Like the tissue stage's rule, the value is taken only when it brings the block's row into
+    its band; a value that leaves it out moves the reviewed filling (one material with the
+    thorax's) for nothing.
+    """
+    found, filling_checks = calibrate_filling(values)
+    log("filling", found)
+    if filling_checks["in_band"]:
+        return found, filling_checks, None
+    best = filling_checks["best_untangled"]
+    lo_b, hi_b = filling_checks["band_mm"]
+    stored = filling_reading(values, values["filling_g_pa"])
+    reason = (
+        f"the best untangled filling, G {best['g_pa'] / 1e6:.3g} MPa, reads "
+        f"{best['indentation_mm']:.1f} mm, outside the band {lo_b:.1f}-{hi_b:.1f} mm: "
+        "it brings no row into band, so the stored value stays (the softer "
+        "fillings that reach the band tangle the block's mesh; docs/SOLVER.md)"
+        f"; the stored G {stored['g_pa'] / 1e6:.3g} MPa reads {stored['indentation_mm']:.1f} mm"
+        + ("" if stored["valid"] else " from a tangled mesh, which does not count")
+    )
+    return (
+        found,
+        None,
+        {
+            "found": found,
+            "rows": [{"quantity": "filling_indentation_mm", "value": best["indentation_mm"]}],
+            "reason": reason,
+            "checks": {**filling_checks, "stored_reading": stored},
+        },
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -256,37 +291,14 @@ def main() -> None:
         log("armour", found)
     declined: dict[str, dict] = {}  # stages that ran and whose best value was not taken
     if "filling" in stages:
-        # like the tissue stage's rule below: the value is taken only when it brings the
-        # block's row into its band; a value that leaves it out moves the reviewed filling (one
-        # material with the thorax's) for nothing
-        found, filling_checks = calibrate_filling(values)
-        log("filling", found)
-        if filling_checks["in_band"]:
+        found, taken_checks, declined_filling = filling_decision(values)
+        if taken_checks is not None:
             values.update(found)
             stage_of.update(dict.fromkeys(found, "filling"))
-            checks["filling"] = filling_checks
-        else:
-            best = filling_checks["best_untangled"]
-            lo_b, hi_b = filling_checks["band_mm"]
-            stored = filling_reading(values, values["filling_g_pa"])
-            stored_text = (
-                f"; the stored G {stored['g_pa'] / 1e6:.3g} MPa reads "
-                f"{stored['indentation_mm']:.1f} mm"
-                + ("" if stored["valid"] else " from a tangled mesh, which does not count")
-            )
-            declined["filling"] = {
-                "found": found,
-                "rows": [{"quantity": "filling_indentation_mm", "value": best["indentation_mm"]}],
-                "reason": (
-                    f"the best untangled filling, G {best['g_pa'] / 1e6:.3g} MPa, reads "
-                    f"{best['indentation_mm']:.1f} mm, outside the band {lo_b:.1f}-{hi_b:.1f} mm: "
-                    "it brings no row into band, so the stored value stays (the softer "
-                    "fillings that reach the band tangle the block's mesh; docs/SOLVER.md)"
-                    + stored_text
-                ),
-                "checks": {**filling_checks, "stored_reading": stored},
-            }
-            print(f"filling value not taken: {declined['filling']['reason']}", file=sys.stderr)
+            checks["filling"] = taken_checks
+        if declined_filling is not None:
+            declined["filling"] = declined_filling
+            print(f"filling value not taken: {declined_filling['reason']}", file=sys.stderr)
     if "tissue" in stages:
         # the paper's trends are constraints: the best candidate that keeps all of them and the
         # thorax's mesh convergence (BFD peak and compression, as for the armour), and it must

@@ -9,7 +9,8 @@
   grid (NRMSE as ``compare``: range of the test curve); ``windows``: the stage windows where
   a channel's NRMSE falls by at least a quarter and by more than the window's noise floor.
 - ``plausible``: the fit improves (delta_bic < 0) and no separately identifiable parameter is
-  pinned within 1 % of a bound of its range (a fit at a bound asks for more than the range).
+  pinned within 1 % of a bound of its range while its interval stays away from the range's
+  other end (a fit at a bound asks for more than the range; ``_pinned``).
 - ``failed_solves``: the solves whose model blew up (``SolverError``), with the reason; each was
   taken as a bad point of its fit (``diagnosis_state``).
 - ``separate_with``: the model channel, not measured, on which the tied effects' fitted runs
@@ -96,15 +97,26 @@ def _windows(state, curves_before, curves_after, t_us) -> list[dict[str, Any]]:
     return out
 
 
-def _pinned(effect, u: np.ndarray, ident: dict[str, Any]) -> bool:
+def _pinned(
+    effect, u: np.ndarray, ident: dict[str, Any], intervals: dict[str, list[float]]
+) -> bool:
+    """A separately identifiable parameter fitted within ``PIN_FRACTION`` of the bound of its
+    range that the effect's off value is not at, whose interval does not reach the other end of
+    the range: the data then ask for a value past the bound. A parameter whose interval runs
+    from the bound to the far end (within ``PIN_FRACTION``) is left free by the data along
+    that line however the local Jacobian's singular values fall, so where its fit stopped says
+    nothing about the range [A]. (2026-12-20: edge_support's damping ratio fitted 0.995 with
+    interval [0, 1] was called pinned at one fitted point and not at a neighbouring one, 453
+    against 580 MN/m2 of stiffness, by the singular-value ratio alone: 0.28 against 0.12.)"""
     if not ident.get("separately", True):
         return False
     u_off = off_u(effect)
+    lo_u = to_u(effect, {k: v[0] for k, v in intervals.items()})
+    hi_u = to_u(effect, {k: v[1] for k, v in intervals.items()})
     for i in range(u.size):
-        at_far_bound = (u[i] <= PIN_FRACTION and u_off[i] > PIN_FRACTION) or (
-            u[i] >= 1.0 - PIN_FRACTION and u_off[i] < 1.0 - PIN_FRACTION
-        )
-        if at_far_bound:
+        at_upper = u[i] >= 1.0 - PIN_FRACTION and u_off[i] < 1.0 - PIN_FRACTION
+        at_lower = u[i] <= PIN_FRACTION and u_off[i] > PIN_FRACTION
+        if (at_upper and lo_u[i] > PIN_FRACTION) or (at_lower and hi_u[i] < 1.0 - PIN_FRACTION):
             return True
     return False
 
@@ -172,7 +184,9 @@ def _entry(state, name, params, curves, hist, u, jac, chi2, fitted, t_us, n_tota
             }
         item["param_intervals"] = unc["intervals"]
         item["identifiable"] = unc["identifiable"]
-        item["plausible"] = bool(delta_bic < 0 and not _pinned(effect, u, unc["identifiable"]))
+        item["plausible"] = bool(
+            delta_bic < 0 and not _pinned(effect, u, unc["identifiable"], unc["intervals"])
+        )
     elif fitted:
         item["note"] = "the fit found no point better than the effect off"
     return item, hist

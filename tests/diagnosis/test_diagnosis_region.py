@@ -262,3 +262,23 @@ def test_mesh_shift_is_the_difference_of_gauss_newton_steps_on_the_two_meshes(ef
     # to the mesh difference alone)
     del state.curves[next(k_ for k_ in state.curves if k_.endswith("@mesh/2") and k_ != key)]
     assert fine_gauss_newton_shift(state, effect.name) is None
+
+
+def test_a_fit_at_a_bound_is_pinned_only_when_its_interval_leaves_the_far_end():
+    """edge_support (off: stiffness 0 at the lower bound, damping 0.1): a damping ratio fitted
+    at its upper bound is pinned when its interval stays away from 0, and not when the
+    interval reaches 0 (the data leave it free); an unidentifiable pair is never pinned."""
+    from solver.validation.diagnosis_fit import to_u
+    from solver.validation.diagnosis_report import _pinned
+
+    effect = catalog()["edge_support"]
+    (s_lo, s_hi), (d_lo, d_hi) = ((p.min, p.max) for p in effect.params)
+    u = to_u(effect, {"stiffness_mn_m2": 450.0, "damping_ratio": 0.995 * d_hi})
+    ident = {"separately": True}
+    free = {"stiffness_mn_m2": [100.0, s_hi], "damping_ratio": [d_lo, d_hi]}
+    bounded = {"stiffness_mn_m2": [100.0, s_hi], "damping_ratio": [0.6 * d_hi, d_hi]}
+    assert not _pinned(effect, u, ident, free)
+    assert _pinned(effect, u, ident, bounded)
+    assert not _pinned(effect, u, {"separately": False}, bounded)
+    inside = to_u(effect, {"stiffness_mn_m2": 450.0, "damping_ratio": 0.5 * d_hi})
+    assert not _pinned(effect, inside, ident, bounded)

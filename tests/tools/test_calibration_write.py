@@ -108,3 +108,30 @@ def test_a_taken_stage_writes_its_value(scratch):
     assert e["calibrated"]["taken"] is True
     assert e["calibrated"]["checks"] == {"in_band": True}
     assert "found" not in e["calibrated"]
+
+
+def _filling_stage(in_band: bool):
+    best = {"g_pa": 1.46e6, "indentation_mm": 60.0 if in_band else 15.4, "valid": True}
+    return {"filling_g_pa": 1.46e6}, {
+        "in_band": in_band,
+        "band_mm": [52.67, 66.09],
+        "best_untangled": best,
+    }
+
+
+@pytest.mark.parametrize("in_band", [True, False])
+def test_the_filling_value_is_taken_only_when_its_row_comes_into_band(monkeypatch, in_band):
+    monkeypatch.setattr(calibrate, "calibrate_filling", lambda values: _filling_stage(in_band))
+    stored = {"g_pa": 3e5, "indentation_mm": 44.2, "valid": False}
+    monkeypatch.setattr(calibrate, "filling_reading", lambda values, g: {**stored, "g_pa": g})
+    found, taken, declined = calibrate.filling_decision({"filling_g_pa": 3e5})
+    assert found == {"filling_g_pa": 1.46e6}
+    if in_band:
+        assert taken is not None and taken["in_band"] and declined is None
+        return
+    assert taken is None and declined is not None
+    assert declined["rows"] == [{"quantity": "filling_indentation_mm", "value": 15.4}]
+    assert "outside the band 52.7-66.1 mm" in declined["reason"]
+    # the stored value's own reading is named, and why it does not count
+    assert "the stored G 0.3 MPa reads 44.2 mm from a tangled mesh" in declined["reason"]
+    assert declined["checks"]["stored_reading"]["valid"] is False
