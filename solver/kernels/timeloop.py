@@ -210,22 +210,9 @@ def evaluate_forces(
         )  # fmt: skip
         dt_raw = min(dt_raw, dt_t)
         contact_forces(
-            px,
-            pv,
-            pf,
-            half_thickness,
-            tx,
-            tv,
-            tf,
-            surf,
-            kc,
-            cc,
-            gap0,
-            dt,
-            ledger,
-            CONTACT,
+            px, pv, pf, half_thickness, tx, tv, tf, surf, kc, cc, gap0, dt, ledger, CONTACT,
             contact_potential,
-        )
+        )  # fmt: skip
     _apply_sources(source, t, pf, tf, has_tissue, ledger, px, px0, pv, tx, tx0, tv, dt)
     return min(dt_raw, dt_contact)
 
