@@ -165,7 +165,7 @@ def bench_service_e2e(database_url: str, m: int, processes: int, tmp: Path) -> d
             _wait_all(http, locations, timeout=1200)
             elapsed = time.perf_counter() - t0
         ids = [loc.rsplit("/", 1)[1] for loc in locations]
-        from service.jobs.models import Job, Result
+        from service.engine.models import Job, Result
 
         engine = sa.create_engine(database_url)
         with engine.connect() as conn:

@@ -132,7 +132,7 @@ def create_key(tenant: str) -> int:
 
 
 def work(concurrency: int) -> int:
-    from .worker import WorkerPool
+    from .engine.worker import WorkerPool
 
     if concurrency < 1:
         raise _StartError("--concurrency must be at least 1")
@@ -153,7 +153,7 @@ def serve(host: str, port: int, workers: int) -> int:
     import uvicorn
 
     from .app import create_app
-    from .worker import WorkerPool
+    from .engine.worker import WorkerPool
 
     settings, db = _prepared_database()
     pool = WorkerPool(settings, workers) if workers else None

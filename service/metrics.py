@@ -13,7 +13,7 @@ from prometheus_client.core import GaugeMetricFamily, HistogramMetricFamily, Met
 from prometheus_client.registry import Collector
 
 from .db import Database
-from .jobs.models import QUEUED, RUNNING, STATUSES, Job, Result
+from .engine.models import QUEUED, RUNNING, STATUSES, Job, Result
 
 SOLVE_BUCKETS_S = (0.1, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0, 60.0, 120.0, 300.0, 600.0)
 

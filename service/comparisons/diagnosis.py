@@ -20,7 +20,7 @@ from typing import Any
 
 import sqlalchemy as sa
 
-from .. import kinds
+from ..engine import kinds
 from ..problems import Problem
 
 ROUND = "diagnosis_round"
@@ -97,7 +97,7 @@ def shot_histories(session: Any, tenant_id: int, job_id: str, shots: int) -> Any
 
 def _solved(ctx: kinds.JobContext) -> dict[int, dict[str, dict[str, Any]]]:
     """The diagnosis children by round and key: ``{"id", "status", "error"}``."""
-    from ..jobs.models import Job
+    from ..engine.models import Job
 
     out: dict[int, dict[str, dict[str, Any]]] = {}
     with ctx.db.session() as session:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .. import kinds
+from ..engine import kinds
 from ..problems import Problem
 from . import diagnosis
 
@@ -102,7 +102,7 @@ def run(ctx: kinds.JobContext) -> kinds.Outcome:
 
 
 def _model_spec(ctx: kinds.JobContext, job_id: str) -> dict[str, Any]:
-    from ..jobs.models import Job
+    from ..engine.models import Job
 
     with ctx.db.session() as session:
         return dict(session.get_one(Job, job_id).payload["spec"])

@@ -18,11 +18,11 @@ from sqlalchemy.orm import Session
 from solver.result import Histories
 from solver.spec import JobSpec, spec_sha256
 
-from .. import queue
 from ..db import Database, iso_utc, utcnow
+from ..engine import queue
+from ..engine.models import SUCCEEDED, WAITING, Job, Result
+from ..engine.simulation import KIND as SIMULATION
 from ..jobs import service as jobs_service
-from ..jobs.models import SUCCEEDED, WAITING, Job, Result
-from ..jobs.simulation import KIND as SIMULATION
 from ..measurements import service as measurements
 from ..measurements.models import Measurement
 from ..problems import Problem

@@ -1,1 +1,1 @@
-"""Jobs: the queue's rows, their results and time histories, and the /v1/jobs routes."""
+"""/v1/jobs: the HTTP resource over the job engine (routes, schemas and the logic behind them)."""

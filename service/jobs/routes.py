@@ -11,7 +11,7 @@ from solver.spec import JobSpec
 
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
-from . import histories as hist_codec
+from ..engine import histories as hist_codec
 from . import service
 from .schemas import HistoryFormat, JobOut, JobPage, Status
 

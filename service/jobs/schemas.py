@@ -7,7 +7,7 @@ from typing import Any, Literal
 from pydantic import BaseModel
 
 from ..db import iso_utc
-from .models import WAITING, Job
+from ..engine.models import WAITING, Job
 
 Status = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 HistoryFormat = Literal["json", "csv", "npz"]

@@ -18,12 +18,12 @@ from sqlalchemy.orm import Session
 from solver.result import Histories
 from solver.spec import JobSpec, spec_sha256
 
-from .. import queue
 from ..db import Database
+from ..engine import histories as hist_codec
+from ..engine import queue
+from ..engine.models import SUCCEEDED, WAITING, History, Job, Result
+from ..engine.simulation import KIND as SIMULATION
 from ..problems import Problem
-from . import histories as hist_codec
-from .models import SUCCEEDED, WAITING, History, Job, Result
-from .simulation import KIND as SIMULATION
 
 MAX_PAGE = 200
 

@@ -20,8 +20,8 @@ from solver.validation import MeasurementError, read_measurement
 from solver.validation.channelset import MAX_UPLOAD_BYTES, ChannelSet
 from solver.validation.readers import FORMATS
 
-from .. import queue
 from ..db import Database, iso_utc, utcnow
+from ..engine import queue
 from ..problems import Problem
 from . import codec
 from .models import Measurement, MeasurementChannel

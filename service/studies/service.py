@@ -18,12 +18,12 @@ from sqlalchemy.orm import Session
 from solver.errors import SpecError
 from solver.spec import JobSpec, parse_spec
 
-from .. import queue
 from ..comparisons import service as comparisons
 from ..comparisons.models import Comparison
 from ..comparisons.schemas import ComparisonOptions
 from ..db import Database, iso_utc, utcnow
-from ..jobs.models import WAITING
+from ..engine import queue
+from ..engine.models import WAITING
 from ..measurements import service as measurements
 from ..problems import Problem
 from .merge_patch import merge_patch

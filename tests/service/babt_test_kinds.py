@@ -13,7 +13,7 @@ import json
 import os
 import time
 
-from service import kinds
+from service.engine import kinds
 
 
 def _log(path: str | None, **record: object) -> None:

@@ -13,11 +13,11 @@ import pytest
 import sqlalchemy as sa
 from svc_helpers import SHORT_SPEC, TINY_CSV, auth, problem
 
-from service import queue
 from service.comparisons import diagnosis
 from service.comparisons.models import Comparison
 from service.db import Database
-from service.jobs.models import Job
+from service.engine import queue
+from service.engine.models import Job
 from service.tenants.service import create_api_key
 
 SHORT = SHORT_SPEC

@@ -198,7 +198,7 @@ def test_diagnosis_fans_out_as_child_jobs(
         assert {"effect", "params", "plausible", "error_reduction_pct", "delta_bic"} <= set(e)
     assert done["metrics"]["bfd"]["nrmse_pct"] > 0
     # The solves ran as child simulation jobs of the comparison job, in rounds.
-    from service.jobs.models import Job
+    from service.engine.models import Job
 
     with db.session() as s:
         children = s.scalars(sa.select(Job).where(Job.parent_id == done["job_id"])).all()

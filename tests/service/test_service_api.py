@@ -17,9 +17,9 @@ import pytest
 import sqlalchemy as sa
 from svc_helpers import auth
 
-from service import kinds, queue
 from service.db import Database
-from service.jobs.models import Job
+from service.engine import kinds, queue
+from service.engine.models import Job
 from solver.result import Histories
 
 ROOT = Path(__file__).resolve().parents[2]

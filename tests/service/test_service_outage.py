@@ -13,8 +13,8 @@ from sqlalchemy.engine import make_url
 from svc_helpers import WorkerProcess, auth, wait_for
 from svc_tcp_proxy import TcpProxy
 
-from service import queue
 from service.db import Database
+from service.engine import queue
 from service.settings import Settings
 from service.tenants.service import create_api_key
 

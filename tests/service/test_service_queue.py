@@ -9,11 +9,11 @@ import babt_test_kinds  # noqa: F401  (registers test.sleep and test.fanout)
 import pytest
 import sqlalchemy as sa
 
-from service import kinds, queue
 from service.db import Database, utcnow
-from service.jobs.models import History, Job, Result
+from service.engine import kinds, queue
+from service.engine.models import History, Job, Result
+from service.engine.worker import Worker
 from service.settings import Settings
-from service.worker import Worker
 from solver.errors import SolverError
 
 KINDS = ["test.sleep", "test.fanout", "test.solver_error"]

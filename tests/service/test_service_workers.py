@@ -15,9 +15,9 @@ import pytest
 import sqlalchemy as sa
 from svc_helpers import auth, wait_for
 
-from service import queue
 from service.db import Database
-from service.jobs.models import Job, Result
+from service.engine import queue
+from service.engine.models import Job, Result
 
 pytestmark = pytest.mark.timeout(300)
 

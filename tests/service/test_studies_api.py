@@ -13,7 +13,7 @@ import sqlalchemy as sa
 from svc_helpers import SHORT_SPEC, TINY_CSV, auth, problem
 
 from service.db import Database
-from service.jobs.models import Job
+from service.engine.models import Job
 from service.studies.merge_patch import merge_patch
 from service.studies.models import StudyRevision
 from service.tenants.service import create_api_key

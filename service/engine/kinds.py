@@ -1,4 +1,4 @@
-"""Job kinds: a registry of handler functions, the context a handler gets, and its outcomes.
+"""Job kinds: a registry of handler functions and the context a handler gets.
 
 A kind is a name and one function ``handler(ctx) -> Succeeded | Reused | Spawn``. A handler that
 needs other jobs returns ``Spawn``: the children are queued, this job waits without holding a
@@ -6,6 +6,7 @@ worker, and when the last child ends the job is queued again with ``ctx.step`` a
 continuation reads its children's results through ``ctx.children()``. No worker ever blocks on
 another job. Raise ``PermanentFailure`` (or let ``solver.errors.SolverError`` out) for a
 deterministic failure (no retry); any other exception is retried up to ``BABT_MAX_ATTEMPTS``.
+The outcomes live in ``outcomes`` and are re-exported here, so a kind module needs only this one.
 
 New kinds (comparison, diagnosis, study revision) call ``register`` from their own module and
 add that module to ``BUILTIN_KIND_MODULES``; tests and plugins list theirs in
@@ -16,68 +17,35 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from . import queue
+from .outcomes import ChildJob, JobCancelled, Outcome, PermanentFailure, Reused, Spawn, Succeeded
+
 if TYPE_CHECKING:
-    from solver.result import Histories
+    from ..db import Database
+    from ..settings import Settings
 
-    from .db import Database
-    from .settings import Settings
+__all__ = [
+    "BUILTIN_KIND_MODULES",
+    "ChildJob",
+    "Handler",
+    "JobCancelled",
+    "JobContext",
+    "JobKind",
+    "Outcome",
+    "PermanentFailure",
+    "Reused",
+    "Spawn",
+    "Succeeded",
+    "get",
+    "load",
+    "names",
+    "register",
+]
 
-BUILTIN_KIND_MODULES = ("service.jobs.simulation", "service.comparisons.kind")
-
-
-@dataclass
-class Succeeded:
-    """A finished job: its summary (the result JSON) and optional per-shot histories."""
-
-    summary: dict[str, Any]
-    histories: Sequence[Histories] = ()
-    cache_key: str | None = None
-    spec_sha256: str | None = None
-    solver_version: str | None = None
-    plugin_versions: dict[str, str] = field(default_factory=dict)
-    wall_s: float = 0.0
-
-
-@dataclass
-class Reused:
-    """The job's answer is an existing result (same cache key)."""
-
-    result_id: int
-
-
-@dataclass
-class ChildJob:
-    kind: str
-    payload: dict[str, Any]
-    spec_sha256: str | None = None
-
-
-@dataclass
-class Spawn:
-    """Queue ``children`` and continue at ``next_step`` once every child has ended."""
-
-    children: list[ChildJob]
-    next_step: int
-    stage: str = "waiting for child jobs"
-
-
-Outcome = Succeeded | Reused | Spawn
-
-
-class PermanentFailure(Exception):
-    """A deterministic failure: the job fails at once, without retries."""
-
-    def __init__(self, reason: str, detail: str) -> None:
-        super().__init__(f"{reason}: {detail}")
-        self.reason = reason
-        self.detail = detail
-
-
-class JobCancelled(Exception):
-    """Raised by a handler that saw ``ctx.cancelled()`` answer True."""
+BUILTIN_KIND_MODULES = ("service.engine.simulation", "service.comparisons.kind")
 
 
 @dataclass
@@ -97,13 +65,9 @@ class JobContext:
 
     def children(self) -> list[dict[str, Any]]:
         """Child jobs, oldest first: ``{"id", "kind", "status", "result_id", "error"}``."""
-        from . import queue
-
         return queue.children_of(self.db, self.job_id)
 
     def result_summary(self, result_id: int) -> dict[str, Any]:
-        from . import queue
-
         return queue.result_summary(self.db, result_id)
 
 

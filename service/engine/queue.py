@@ -28,9 +28,9 @@ from sqlalchemy.engine import Connection
 
 from solver.outputs.json_safe import json_clean
 
-from .db import Database, utcnow
-from .jobs import histories as hist_codec
-from .jobs.models import (
+from ..db import Database, utcnow
+from . import histories as hist_codec
+from .models import (
     ACTIVE,
     CANCELLED,
     FAILED,
@@ -42,7 +42,7 @@ from .jobs.models import (
     Job,
     Result,
 )
-from .kinds import ChildJob, Succeeded
+from .outcomes import ChildJob, Succeeded
 
 JOBS = cast(sa.Table, Job.__table__)
 RESULTS = cast(sa.Table, Result.__table__)

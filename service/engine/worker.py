@@ -26,9 +26,9 @@ from typing import Any, TypeVar
 
 import sqlalchemy.exc as sa_exc
 
+from ..db import Database
+from ..settings import Settings
 from . import kinds, queue
-from .db import Database
-from .settings import Settings
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 
-from .. import kinds, queue
+from . import kinds, queue
 
 KIND = "simulation"
 
