@@ -12,20 +12,14 @@ _numba_cache.configure()
 
 from collections.abc import Callable  # noqa: E402
 
-from . import presets  # noqa: E402
+from . import presets  # noqa: E402, F401
 from .errors import SolverCancelled, SolverError, SpecError  # noqa: E402
 from .result import Histories, Result  # noqa: E402
 from .spec import JobSpec, canonical_json, parse_spec, spec_sha256  # noqa: E402
-
-__version__ = "0.1.0"
+from .version import __version__, solver_version  # noqa: E402
 
 ProgressFn = Callable[[float, str], None]
 CancelledFn = Callable[[], bool]
-
-
-def solver_version() -> str:
-    """Package version plus a digest of the preset data (recalibration changes the version)."""
-    return f"{__version__}+presets.{presets.digest()[:12]}"
 
 
 def simulate(

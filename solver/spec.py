@@ -16,7 +16,7 @@ import rfc8785
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from . import presets
-from .effects import catalog
+from .effect_declarations import declared
 from .errors import SpecError
 
 TISSUES = ("muscle", "filling", "sternum", "costal_cartilage", "ribs", "lung", "heart", "rib_cage")
@@ -109,15 +109,15 @@ class EffectUse(_Strict):
 
     @model_validator(mode="after")
     def _known_effect(self) -> EffectUse:
-        effects = catalog()
+        effects = declared()
         if self.name not in effects:
             known = ", ".join(sorted(effects)) or "none installed"
             raise ValueError(f"unknown effect '{self.name}'; known: {known}")
-        declared = {p.name: p for p in effects[self.name].params}
+        by_param = {p.name: p for p in effects[self.name].params}
         for key, val in self.params.items():
-            if key not in declared:
+            if key not in by_param:
                 raise ValueError(f"effect '{self.name}' has no parameter '{key}'")
-            p = declared[key]
+            p = by_param[key]
             if not p.min <= val <= p.max:
                 raise ValueError(
                     f"effect '{self.name}' parameter '{key}' = {val} is outside "
@@ -288,7 +288,7 @@ def expand(spec: JobSpec) -> dict[str, Any]:
 
 
 def _expanded_effect(use: EffectUse) -> dict[str, Any]:
-    effect = catalog()[use.name]
+    effect = declared()[use.name]
     params = {p.name: p.default for p in effect.params}
     params.update(use.params)
     return {"name": use.name, "params": params}

@@ -1,7 +1,9 @@
 """The effect catalog: named physical or measurement-chain mechanisms, off in the baseline.
 
 An effect (PHYSICS.md 2.4, VALIDATION.md 5) has a few bounded parameters and an off state.
-It acts only through data (ARCHITECTURE.md "Effects and plugins"):
+Its declaration (name, parameters, ranges, claimed channels) is data in
+``solver.effect_declarations``; the implementations here act only through data
+(ARCHITECTURE.md "Effects and plugins"):
 
 - a physical effect's ``apply(model, params)`` edits the arrays of a built ``ShotModel``
   before the time loop: material-table columns reserved for it (Prony terms, Cowper-Symonds,
@@ -11,83 +13,39 @@ It acts only through data (ARCHITECTURE.md "Effects and plugins"):
 - a measurement-chain effect's ``transform(histories, params)`` changes recorded channels
   (sensor gain and lag, mount resonance) after the run. Physical effects never do that.
 
-Effects from other packages register through the ``babt.effects`` entry point group: each
-entry point names an ``Effect`` object (or a callable returning one or a list of them); its
-``version`` goes into result provenance.
+The built-in catalog has eleven mechanisms, each off in the baseline:
+
+- interface (``contact_effects``): armor_body_gap, curvature_mismatch, trauma_pad; they set
+  the contact gap0, kc and cc and may move the laminate;
+- laminate (``laminate_effects``): laminate_delamination (S_BEND per segment), edge_support
+  (source springs of kind 3);
+- tissue (``tissue_effects``): cavity_gaps, tissue_viscoelasticity, strain_rate_hardening,
+  compaction; material-table columns (and lumped masses);
+- measurement (``measurement_effects``): sensor_interface, accelerometer_mount; recorded
+  channels only.
+
+Every effect's defaults are its off state, and with them ``apply``/``transform`` change nothing
+(tests/effects check the run is bit-identical to the baseline). ``channels`` are fnmatch
+patterns over RESULT.md channel names.
+
+Effects from other packages register through the ``babt.effects`` entry point group
+(``solver.effect_declarations.plugins``) and come after the built-in ones.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from functools import cache
-from importlib import import_module
-from importlib.metadata import entry_points
-from typing import Any
+from ..effect_declarations import ENTRY_POINT_GROUP, Effect, EffectParam, by_name, plugins
+from .contact_effects import EFFECTS as _CONTACT
+from .laminate_effects import EFFECTS as _LAMINATE
+from .measurement_effects import EFFECTS as _MEASUREMENT
+from .tissue_effects import EFFECTS as _TISSUE
 
-ENTRY_POINT_GROUP = "babt.effects"
-
-
-@dataclass(frozen=True)
-class EffectParam:
-    name: str
-    unit: str
-    default: float
-    min: float
-    max: float
-    source: str = ""
+BUILTIN_EFFECTS: tuple[Effect, ...] = _CONTACT + _LAMINATE + _TISSUE + _MEASUREMENT
 
 
-@dataclass(frozen=True)
-class Effect:
-    name: str
-    summary: str
-    mechanism: str
-    params: tuple[EffectParam, ...] = field(default_factory=tuple)
-    channels: tuple[str, ...] = field(default_factory=tuple)
-    version: str = "builtin"
-    kind: str = "physical"  # or "measurement"
-    source: str = ""
-    equations: str = ""
-    apply: Callable[[Any, dict[str, float]], None] | None = None
-    transform: Callable[[Any, dict[str, float]], None] | None = None
-
-    def defaults(self) -> dict[str, float]:
-        return {p.name: p.default for p in self.params}
-
-
-def _builtin() -> list[Effect]:
-    # Imported lazily (the effect modules import the solver's assembly, which imports the
-    # spec, which imports this package). Importing the submodule ``catalog`` binds its name on
-    # this package and would shadow the function, so the function is bound again afterwards.
-    module = import_module(f"{__name__}.catalog")
-    globals()["catalog"] = _catalog
-    return list(module.BUILTIN_EFFECTS)
-
-
-def _plugins() -> list[Effect]:
-    found: list[Effect] = []
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        obj = ep.load()
-        if callable(obj) and not isinstance(obj, Effect):
-            obj = obj()
-        items = obj if isinstance(obj, list | tuple) else [obj]
-        for item in items:
-            if not isinstance(item, Effect):
-                raise TypeError(f"entry point {ep.name!r} of {ENTRY_POINT_GROUP} is not an Effect")
-            found.append(item)
-    return found
-
-
-@cache
-def _catalog() -> dict[str, Effect]:
+def catalog() -> dict[str, Effect]:
     """Every effect known to this installation (built-in first, then plugins), by name."""
-    out: dict[str, Effect] = {}
-    for effect in _builtin() + _plugins():
-        if effect.name in out:
-            raise ValueError(f"effect {effect.name!r} is registered twice")
-        out[effect.name] = effect
-    return out
+    return by_name(BUILTIN_EFFECTS + plugins())
 
 
-catalog = _catalog
+__all__ = ["BUILTIN_EFFECTS", "ENTRY_POINT_GROUP", "Effect", "EffectParam", "catalog"]

@@ -14,17 +14,6 @@ from ..assembly import CONTACT_DAMPING_RATIO, ShotModel
 from ..kernels import tissue_materials as tm
 from ..tissue_mesh import lumped_masses
 
-# channel groups an effect can claim (fnmatch patterns over RESULT.md channel names)
-PLATE_CHANNELS = ("bfd", "plate.back_velocity")
-PROJECTILE_CHANNELS = ("projectile.velocity", "projectile.length")  # the rod rides on the target
-BODY_CHANNELS = (
-    "*.pressure",
-    "*.stress",
-    "*.disp",
-    "sternum.velocity",
-    "sternum.accel",
-    "vc_local",
-)
 SOFT_TISSUES = ("muscle", "filling")  # the ELASTIC soft tissues of the thorax presets
 
 

@@ -28,8 +28,7 @@ from diagnosis_cases import (
     solve,
 )
 
-from solver.effects import catalog
-from solver.effects.catalog import BUILTIN_EFFECTS
+from solver.effects import BUILTIN_EFFECTS, catalog
 from solver.validation.diagnose import diagnose
 from solver.validation.diagnosis_fit import to_u
 from solver.validation.diagnosis_synthetic import synthetic_measurement

@@ -15,6 +15,7 @@ import pytest
 from diagnosis_cases import TRUTH_MESH, paper_spec, solve
 
 from solver import simulate
+from solver.effect_declarations import plugins
 from solver.effects import catalog
 from solver.validation.diagnose import diagnose
 from solver.validation.diagnosis_synthetic import synthetic_measurement
@@ -37,10 +38,10 @@ def plugin_installed():
         _pip("install", "--no-deps", "-e", str(PLUGIN))
     site.addsitedir(sysconfig.get_paths()["purelib"])  # this process reads the new .pth
     importlib.invalidate_caches()
-    catalog.cache_clear()
+    plugins.cache_clear()
     yield
     _pip("uninstall", "--yes", "babt-example-plugin")
-    catalog.cache_clear()
+    plugins.cache_clear()
 
 
 def test_plugin_is_listed_used_and_found(plugin_installed):

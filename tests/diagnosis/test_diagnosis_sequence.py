@@ -56,8 +56,7 @@ import pytest
 from diagnosis_cases import channel_difference_pct
 
 from solver import simulate
-from solver.effects import catalog
-from solver.effects.catalog import BUILTIN_EFFECTS
+from solver.effects import BUILTIN_EFFECTS, catalog
 from solver.result import Histories
 from solver.spec import parse_spec, spec_sha256, with_effects
 from solver.validation.diagnose import (
