@@ -19,6 +19,7 @@ WORKDIR /opt/babt
 COPY pyproject.toml README.md ./
 COPY solver ./solver
 COPY service ./service
+COPY migrations ./migrations
 COPY examples ./examples
 RUN pip install . && rm -rf build
 

@@ -1,12 +1,14 @@
 """Schema management on start: upgrade to the latest migration, refuse a newer schema.
 
+The migrations are the top-level ``migrations`` package, installed beside ``service``; Alembic
+finds it by import (``migrations:.``), so an installed ``babt`` upgrades its database from
+whatever directory it runs in.
+
 Several processes may start at once against one PostgreSQL (many worker hosts): the upgrade
 runs under a transaction-level advisory lock, so one migrates and the others find it done.
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import sqlalchemy as sa
 from alembic import command
@@ -17,7 +19,7 @@ from sqlalchemy.engine import Connection, make_url
 
 from .db import Database
 
-MIGRATIONS_DIR = Path(__file__).resolve().parent / "migrations"
+SCRIPT_LOCATION = "migrations:."  # the ``migrations`` package, resolved by importlib
 _ADVISORY_LOCK_ID = 0x62616274  # "babt"
 
 
@@ -26,13 +28,18 @@ class SchemaError(RuntimeError):
 
 
 def alembic_config() -> Config:
+    """The Alembic configuration the service runs with (alembic.ini is only for authoring)."""
     cfg = Config()
-    cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
+    cfg.set_main_option("script_location", SCRIPT_LOCATION)
     return cfg
 
 
+def script_directory() -> ScriptDirectory:
+    return ScriptDirectory.from_config(alembic_config())
+
+
 def head_revision() -> str:
-    heads = ScriptDirectory.from_config(alembic_config()).get_heads()
+    heads = script_directory().get_heads()
     if len(heads) != 1:
         raise SchemaError(f"migrations have {len(heads)} heads; expected one")
     return heads[0]
@@ -49,7 +56,7 @@ def schema_state(conn: Connection) -> str:
         return "empty"
     if current == head_revision():
         return "head"
-    script = ScriptDirectory.from_config(alembic_config())
+    script = script_directory()
     try:
         script.get_revision(current)
     except Exception:

@@ -1,16 +1,24 @@
-"""docker/: no Docker engine runs here, so the compose file and Dockerfile are checked as text
-against the CLI and the settings: services, commands, environment, health checks, scaling."""
+"""docker/: the compose file and Dockerfile are checked as text against the CLI, the settings
+and the package layout: services, commands, environment, health checks, scaling, the packages
+copied. Where a Docker engine answers, the image is also built and its installed migrations
+checked (otherwise that test is skipped)."""
 
 from __future__ import annotations
 
+import fnmatch
 import re
 import shlex
+import shutil
+import subprocess
+import tomllib
 
+import pytest
 import yaml
 from sqlalchemy.engine import make_url
 from svc_helpers import ROOT
 
 from service.cli import build_parser
+from service.migrate import head_revision
 from service.settings import Settings
 
 COMPOSE = yaml.safe_load((ROOT / "docker" / "compose.yml").read_text())
@@ -93,3 +101,50 @@ def test_dockerfile_is_slim_non_root_with_a_numba_cache() -> None:
     assert argv[0] == "babt" and build_parser().parse_args(argv[1:]).command == "serve"
     for path in re.findall(r"^COPY (\S+) ", DOCKERFILE, re.M):
         assert (ROOT / path).exists(), path
+
+
+def _copied() -> set[str]:
+    return {p for line in re.findall(r"^COPY (.+)$", DOCKERFILE, re.M) for p in line.split()[:-1]}
+
+
+def test_dockerfile_copies_every_package_setuptools_installs() -> None:
+    setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    patterns = setuptools["packages"]["find"]["include"]
+    packages = {
+        d.name
+        for d in ROOT.iterdir()
+        if (d / "__init__.py").is_file() and any(fnmatch.fnmatch(d.name, p) for p in patterns)
+    }
+    assert {"solver", "service", "migrations"} <= packages
+    assert packages <= _copied(), packages - _copied()
+    assert {"pyproject.toml", "README.md"} <= _copied()
+
+
+def _docker_engine() -> bool:
+    if shutil.which("docker") is None:
+        return False
+    return subprocess.run(["docker", "info"], capture_output=True, timeout=30).returncode == 0
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(1800)
+def test_the_image_builds_and_carries_the_migrations() -> None:
+    if not _docker_engine():
+        pytest.skip("no Docker engine answers here (docker info fails)")
+    tag = "babt:test-layout"
+    build = ["docker", "build", "-f", "docker/Dockerfile", "-t", tag, "."]
+    out = subprocess.run(build, cwd=ROOT, capture_output=True, text=True, timeout=1700)
+    assert out.returncode == 0, out.stderr[-4000:]
+    check = (
+        "from service.migrate import head_revision, script_directory; "
+        "print(head_revision(), script_directory().dir)"
+    )
+    out = subprocess.run(
+        ["docker", "run", "--rm", "-w", "/tmp", tag, "python", "-c", check],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr
+    head, where = out.stdout.split()
+    assert head == head_revision() and "site-packages/migrations" in where

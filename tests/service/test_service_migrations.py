@@ -1,19 +1,22 @@
-"""Schema by Alembic only: the migrated schema equals the models, upgrades are idempotent, a
-round trip down and up works, and a schema newer than the code is refused (serve, worker and
-/readyz). SQLite and PostgreSQL."""
+"""Schema by Alembic only: the migrations have one head, the migrated schema equals the models,
+upgrades are idempotent, a round trip down and up works, and a schema newer than the code is
+refused (serve, worker and /readyz). SQLite and PostgreSQL."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 import warnings
+from importlib.resources import files
 from pathlib import Path
 
 import pytest
 import sqlalchemy as sa
 from alembic import command
 from alembic.autogenerate import compare_metadata
+from alembic.config import Config
 from alembic.migration import MigrationContext
+from alembic.script import ScriptDirectory
 from svc_helpers import FAST, ROOT, extra_pg_database, worker_env
 
 from service.db import Base, Database
@@ -36,6 +39,18 @@ def settings(request: pytest.FixtureRequest, tmp_path: Path) -> Settings:
     else:
         url = extra_pg_database("mig")
     return Settings(database_url=url, **{k[5:].lower(): v for k, v in FAST.items()})
+
+
+def test_the_migrations_have_exactly_one_head() -> None:
+    script = ScriptDirectory.from_config(alembic_config())
+    assert len(script.get_heads()) == 1, script.get_heads()
+    files_ = [p for p in Path(script.versions).glob("*.py") if p.name != "__init__.py"]
+    assert len(list(script.walk_revisions())) == len(files_)  # every file is on the one line
+    # The service finds the top-level package by import, and alembic.ini names the same one.
+    package_dir = Path(str(files("migrations")))
+    assert Path(script.dir).resolve() == package_dir.resolve() == (ROOT / "migrations").resolve()
+    authoring = ScriptDirectory.from_config(Config(str(ROOT / "alembic.ini")))
+    assert Path(authoring.dir).resolve() == package_dir.resolve()
 
 
 def test_migrations_make_exactly_the_models_schema(settings: Settings) -> None:
