@@ -28,11 +28,22 @@ from .errors import SolverCancelled, SolverError
 from .kernels import ledger as lg
 from .kernels import timeloop as tl
 from .kernels.penetration import PS_FORCE, PS_PHASE, PS_WORK
-from .kernels.tissue_materials import N_HIST
+from .kernels.plate import N_SEG_OUT
 from .result import Histories, Result
 from .sensors import block_probes, plate_probes, thorax_probes
 from .spec import JobSpec, expand, spec_sha256
-from .tissue_mesh import new_tissue_state, tangled_elements
+from .state import (
+    ContactState,
+    LaminateState,
+    ProjectileState,
+    body_state,
+    empty_body,
+    empty_contact,
+    new_ledger,
+    new_recorder,
+    new_sources,
+)
+from .tissue_mesh import tangled_elements
 
 CHUNK_STEPS = 1000
 ENERGY_GUARD_PCT = 5.0  # a run whose ledger is off by more than this stops [A]
@@ -137,6 +148,41 @@ def build_shot(
     )
 
 
+def shot_states(model: ShotModel, solver: dict[str, Any], n_out: int, out_dt: float):
+    """The typed states (``solver.state``) of one shot, built from its assembled arrays."""
+    plate = model.plate
+    n_p = plate.n_nodes
+    laminate = LaminateState(
+        reference_radius=plate.r0, position=model.px, initial_position=model.px0,
+        rotation=np.zeros(n_p), velocity=np.zeros((n_p, 2)), rotation_rate=np.zeros(n_p),
+        mass=plate.mass, rotary_inertia=plate.mass_psi, fixed=model.pfix,
+        prescribed_velocity=np.zeros((n_p, 3)), segment_state=plate.seg_state.copy(),
+        params=plate.params, force=np.zeros((n_p, 2)), rod_force=np.zeros((n_p, 2)),
+        moment=np.zeros(n_p), segment_output=np.zeros((n_p - 1, N_SEG_OUT)),
+        half_thickness=float(model.half_thickness), damping_alpha=0.0, active=True,
+    )  # fmt: skip
+    if model.has_tissue:
+        body = body_state(
+            model.tx0, model.tconn, model.tmat, model.tmat_table, mass=model.tm,
+            fixed=model.tfix, bulk_q1=solver["q1"], bulk_q2=solver["q2"],
+            hourglass_coefficient=HOURGLASS_COEFFICIENT,
+        )  # fmt: skip
+        contact = ContactState(model.surf, model.kc, model.cc, model.gap0, np.zeros(1))
+    else:
+        body, contact = empty_body(), empty_contact()
+    kinds = [p[1] for p in model.probes] + [tl.PR_LEDGER] * lg.N_SLOTS + [tl.PR_TIME_STEP]
+    index = [p[2] for p in model.probes] + list(range(lg.N_SLOTS)) + [0]
+    return (
+        ProjectileState(model.proj, model.proj_params, True),
+        laminate,
+        contact,
+        body,
+        new_sources(model.source),
+        new_ledger(),
+        new_recorder(kinds, index, n_out, out_dt),
+    )
+
+
 def run_shot(
     model: ShotModel,
     solver: dict[str, Any],
@@ -150,71 +196,16 @@ def run_shot(
     t_end = solver["t_end_us"] * 1e-6
     out_dt = solver["output_interval_us"] * 1e-6
     n_out = int(math.floor(t_end / out_dt + 1e-9)) + 1
-    plate = model.plate
-    n_p = plate.n_nodes
-    pv = np.zeros((n_p, 2))
-    pvpsi = np.zeros(n_p)
-    ppsi = np.zeros(n_p)
-    pf = np.zeros((n_p, 2))
-    pfc = np.zeros((n_p, 2))
-    pm_psi = np.zeros(n_p)
-    pseg = plate.seg_state.copy()
-    pseg_out = np.zeros((n_p - 1, 12))
-    tx = model.tx0.copy()
-    tv = np.zeros_like(tx)
-    tf = np.zeros_like(tx)
-    st = new_tissue_state(model.tx0, model.tconn) if model.has_tissue else {
-        "stress": np.zeros((1, 4)), "hist": np.zeros((1, N_HIST)), "hg": np.zeros((1, 2)),
-        "elem_pressure": np.zeros(1), "elem_vm": np.zeros(1), "status": np.zeros(2, dtype=np.int64),
-    }  # fmt: skip
-    ledger = np.zeros(lg.N_SLOTS)
-    ledger_n = np.zeros(lg.N_SLOTS)
-    probe_kind = np.array([p[1] for p in model.probes], dtype=np.int64)
-    probe_index = np.array([p[2] for p in model.probes], dtype=np.int64)
-    ledger_probe0 = len(model.probes)
-    # energy histories ride along as extra probes
-    probe_kind = np.concatenate(
-        [probe_kind, np.full(lg.N_SLOTS, tl.PR_LEDGER, dtype=np.int64), [tl.PR_TIME_STEP]]
-    )
-    probe_index = np.concatenate([probe_index, np.arange(lg.N_SLOTS, dtype=np.int64), [0]])
-    n_pr = probe_kind.shape[0]
-    out = np.zeros((n_out, n_pr))
-    ch_prev = np.zeros(n_pr)
-    ch_now = np.zeros(n_pr)
-    out_next = np.zeros(1, dtype=np.int64)
-    clock = tl.new_clock(t_end, solver["tssfac"])
-    dt_extra = min(model.dt_contact, source_stable_dt(model))
-    q1, q2 = solver["q1"], solver["q2"]
-    contact_potential = np.zeros(1)  # the contact's stored penalty energy (contact.py)
-    args_state = (
-        model.proj, model.proj_params, plate.r0, model.px, model.px0, ppsi, pv, pvpsi,
-        plate.mass, plate.mass_psi, model.pfix, pseg, plate.params, pf, pfc, pm_psi, pseg_out,
-        model.half_thickness, model.has_tissue, tx, model.tx0, tv, model.tm, model.tfix,
-        model.tconn, model.tmat, model.tmat_table, st["stress"], st["hist"], st["hg"], tf,
-        st["elem_pressure"], st["elem_vm"], st["status"], model.surf, model.kc, model.cc,
-        model.gap0, contact_potential, q1, q2, HOURGLASS_COEFFICIENT, ledger, ledger_n,
-        model.source, probe_kind,
-        probe_index, ch_prev, ch_now, out, out_dt, out_next, dt_extra,
-    )  # fmt: skip
+    states = shot_states(model, solver, n_out, out_dt)
+    projectile, laminate, contact, body, sources, energy, recorder = states
+    clock = tl.new_clock(t_end, solver["tssfac"], min(model.dt_contact, source_stable_dt(model)))
     # initial force evaluation (dt = 0: no state change) gives the first stable step
-    clock[tl.CL_DT_RAW] = tl.evaluate_forces(
-        0.0, model.proj, model.proj_params, plate.r0, model.px, model.px0, ppsi, pv, pvpsi,
-        plate.mass, pseg, plate.params, pf, pfc, pm_psi, pseg_out, model.half_thickness,
-        model.has_tissue, tx, model.tx0, tv, model.tconn, model.tmat, model.tmat_table,
-        st["stress"], st["hist"], st["hg"], tf, st["elem_pressure"], st["elem_vm"], st["status"],
-        model.surf, model.kc, model.cc, model.gap0, contact_potential, q1, q2,
-        HOURGLASS_COEFFICIENT, ledger,
-        model.source, 0.0, dt_extra,
-    )  # fmt: skip
+    clock[tl.CL_DT_RAW] = tl.evaluate_forces(0.0, 0.0, clock, *states[:6])
     dt_first = clock[tl.CL_DT_RAW] * solver["tssfac"]
     e0 = 0.5 * model.projectile_mass_kg * model.proj[0] ** 2 / TWO_PI
-    ledger[lg.KINETIC] = e0
-    ledger_n[:] = ledger
-    for k in range(n_pr):
-        ch_now[k] = tl._probe(
-            probe_kind[k], probe_index[k], model.px, model.px0, pv, tx, model.tx0, tv,
-            st["elem_pressure"], st["elem_vm"], model.proj, ledger_n, clock,
-        )  # fmt: skip
+    energy.slots[lg.KINETIC] = e0
+    energy.at_step[:] = energy.slots
+    tl.start_recording(recorder, projectile, laminate, body, energy.at_step, clock)
     lo, hi = progress_span
     # mesh quality, checked after every chunk (CHUNK_STEPS steps) and so at the end: the most
     # tangled elements seen and the first check that saw any (tissue_mesh.tangled_elements)
@@ -223,20 +214,18 @@ def run_shot(
         if cancelled is not None and cancelled():
             raise SolverCancelled(f"cancelled at t = {clock[tl.CL_T] * 1e6:.1f} us")
         if model.step_terms:
-            code = _advance_with_terms(model, clock, args_state, pv, pf, tx, tv, tf, ledger)
+            code = _advance_with_terms(model, clock, states)
         else:
-            code = tl.advance(CHUNK_STEPS, clock, *args_state)
+            code = tl.advance(CHUNK_STEPS, clock, *states)
         t = clock[tl.CL_T]
         if model.has_tissue and code != tl.RUN_TISSUE_FAILED:
-            n_tangled = tangled_elements(tx, model.tconn)
+            n_tangled = tangled_elements(body.position, model.tconn)
             if n_tangled and tangled_first_us is None:
                 tangled_first_us = t * 1e6
             tangled_max = max(tangled_max, n_tangled)
         if code == tl.RUN_TISSUE_FAILED:
-            what = {1: "inverted_element", 2: "nonfinite"}.get(
-                int(st["status"][0]), "tissue_failed"
-            )
-            e = int(st["status"][1])
+            what = {1: "inverted_element", 2: "nonfinite"}.get(int(body.status[0]), "tissue_failed")
+            e = int(body.status[1])
             tissue = (
                 model.tissue_names[int(model.elem_tissue[e])]
                 if 0 <= e < len(model.elem_tissue)
@@ -256,24 +245,25 @@ def run_shot(
             )
         if clock[tl.CL_STEPS] > STEP_BUDGET:
             raise SolverError("step_budget", f"more than {STEP_BUDGET} steps", t_us=t * 1e6)
-        err = balance_error_pct(ledger_n, e0)
+        err = balance_error_pct(energy.at_step, e0)
         if not math.isfinite(err) or err > ENERGY_GUARD_PCT:
             raise SolverError("energy_balance", f"energy ledger off by {err:.2f} %", t_us=t * 1e6)
         if progress is not None:
             progress(lo + (hi - lo) * min(1.0, t / t_end), stage_prefix + stage_name(t))
         if code == tl.RUN_FINISHED:
             break
+    n_probes = len(model.probes)
     return {
-        "out": out,
+        "out": recorder.rows,
         "names": [p[0] for p in model.probes],
-        "ledger_cols": slice(ledger_probe0, ledger_probe0 + lg.N_SLOTS),
-        "dt_col": n_pr - 1,
-        "ledger": ledger_n.copy(),
+        "ledger_cols": slice(n_probes, n_probes + lg.N_SLOTS),
+        "dt_col": recorder.kind.shape[0] - 1,
+        "ledger": energy.at_step.copy(),
         "e0": e0,
         "steps": int(clock[tl.CL_STEPS]),
         "dt_min_s": float(clock[tl.CL_DT_MIN]),
         "dt_first_s": float(dt_first),
-        "plate_state": pseg,
+        "plate_state": laminate.segment_state,
         "plate_x": model.px.copy(),
         "tangled_max": tangled_max,
         "chunk_steps": CHUNK_STEPS,
@@ -285,20 +275,24 @@ def run_shot(
     }
 
 
-def _advance_with_terms(model, clock, args_state, pv, pf, tx, tv, tf, ledger) -> int:
+def _advance_with_terms(model: ShotModel, clock: np.ndarray, states: tuple) -> int:
     """One chunk, one step per call, with the plugins' compiled source terms between steps.
 
     The built-in terms run inside the compiled loop; a plugin's term is its own ``njit``
     function (compiled and cached in its own module), so the core is never recompiled for it.
     The price is a Python call per step (tens of microseconds).
     """
+    _projectile, laminate, _contact, body, _sources, energy, _recorder = states
     code = tl.RUN_CHUNK_DONE
     for _ in range(CHUNK_STEPS):
-        code = tl.advance(1, clock, *args_state)
+        code = tl.advance(1, clock, *states)
         if code != tl.RUN_CHUNK_DONE:
             return code
         for term, params in model.step_terms:
-            term(clock[tl.CL_T], clock[tl.CL_DT], params, model.px, pv, pf, tx, tv, tf, ledger)
+            term(
+                clock[tl.CL_T], clock[tl.CL_DT], params, laminate.position, laminate.velocity,
+                laminate.force, body.position, body.velocity, body.force, energy.slots,
+            )  # fmt: skip
     return code
 
 
@@ -340,9 +334,9 @@ def simulate(
     cancelled: Callable[[], bool] | None = None,
 ) -> Result:
     """Run every shot of the spec; see ``solver.simulate``."""
-    from . import solver_version
     from .report import element_cycles, group_table, shot_histories, shot_summary
     from .sequence import finish_shot, new_memory, prepare_shot
+    from .version import solver_version
 
     wall0 = time.perf_counter()
     expanded = expand(spec)

@@ -1,23 +1,32 @@
-"""The explicit time loop: projectile, conoid, laminate, contact and tissue in one step.
+"""The explicit integrator: every subsystem advanced by one central-difference loop.
 
-Central difference (leapfrog) for every subsystem with one global step (PHYSICS.md 3):
-``v_{n+1/2} = v_{n-1/2} + dt f_n/m``, ``x_{n+1} = x_n + dt v_{n+1/2}``, then each
-subsystem updates its state to n+1 and adds its forces at n+1. The step is
-``TSSFAC * min(dt_tissue, dt_plate, dt_contact)`` from the previous force evaluation
-(LS-DYNA Theory Manual, time step control). The loop runs ``n_steps`` at most per call
-(a chunk), so the caller checks progress, cancellation and leases between chunks.
+``advance(n_steps, clock, projectile, laminate, contact, body, sources, energy, recorder)``
+takes the typed states of ``solver.state`` (NamedTuples of arrays, read by field name here).
+Central difference (leapfrog) with velocities at half steps (PHYSICS.md 3):
+``v_{n+1/2} = v_{n-1/2} + (dt_{n-1/2} + dt_{n+1/2})/2 f_n/m``, ``x_{n+1} = x_n + dt v_{n+1/2}``
+(LS-DYNA Theory Manual, time integration), then ``evaluate_forces`` updates each subsystem's
+state to n+1 and adds its forces at n+1. A fixed degree of freedom takes its prescribed
+velocity. Optional mass-proportional damping ``alpha`` (dynamic relaxation, verification
+only): ``v_{n+1/2} = ((1 - alpha dt/2) v_{n-1/2} + dt f/m) / (1 + alpha dt/2)``; its work is
+not booked.
 
-Kinetic energy is booked at whole steps as ``1/2 m v_{n-1/2} . v_{n+1/2}`` (the leapfrog's
-conserved kinetic energy for linear systems), so the ledger of an elastic run is flat to
-second order in dt. ``ledger_n`` is the ledger at step n (kinetic energy at n with every work
-slot booked up to n), the one the probes and the guard read.
+Step: ``TSSFAC * min(dt_laminate, dt_body, dt_limit)`` from the last force evaluation, each
+subsystem's own stable step kept in the clock (CL_DT_LAMINATE, CL_DT_BODY) and the contact's
+and source springs' bound in CL_DT_LIMIT. The subsystems' updates are separate kernels
+(``drift_laminate``, ``drift_body``) that take their own dt, so a stiff subsystem can be
+subcycled with its coupling forces held over the sub-steps [L: Belytschko, Yen & Mullen,
+CMAME 17/18 (1979) 259, mixed explicit time integration] without setting everyone's step.
 
-Effect slot: ``source`` rows ``(kind, index, component, amplitude, t_on, t_off, damping)``
-add built-in per-step source terms between t_on and t_off: kind 0 = none, 1 = a constant
-nodal force on the tissue, 2 = a constant nodal force on the laminate, 3 = a linear spring
+Energy: kinetic energy at whole steps ``1/2 m v_{n-1/2} . v_{n+1/2}`` (the leapfrog's
+conserved kinetic energy for linear systems); ``energy.at_step`` is the ledger at step n
+(kinetic energy at n with every work slot booked up to n), the one probes and the guard read.
+
+Sources: rows ``(kind, index, component, amplitude, t_on, t_off, damping, ramp)`` active for
+t_on <= t < t_off; kind 1 = a nodal force on the body, 2 = on the laminate, 3 = a linear spring
 (stiffness ``amplitude``, dashpot ``damping``) holding a laminate degree of freedom to its
-initial position (an elastic edge restraint), 4 = the same on a tissue node. Their work is
-booked as EXTERNAL. They are data, so a new combination needs no recompilation.
+initial position (an elastic edge restraint), 4 = the same on a body node, 5 and 6 = a nodal
+force on the body or laminate ramped linearly from t_on over ``ramp`` seconds (a step for
+ramp 0). Their work is EXTERNAL (trapezoid rule). They are data: no recompilation.
 """
 
 from __future__ import annotations
@@ -53,7 +62,10 @@ CL_STEPS = 3  # steps taken
 CL_T_END = 4  # end time (s)
 CL_TSSFAC = 5
 CL_DT_MIN = 6  # smallest step taken (s)
-N_CLOCK = 7
+CL_DT_LIMIT = 7  # bound on the raw step from outside the kernels: contact and source springs
+CL_DT_LAMINATE = 8  # the laminate's own raw stable step at the last evaluation (s)
+CL_DT_BODY = 9  # the body's (s)
+N_CLOCK = 10
 
 # return codes
 RUN_CHUNK_DONE = 0
@@ -71,6 +83,7 @@ PR_PLATE_VEL_W = 5
 PR_PROJECTILE = 6
 PR_LEDGER = 7
 PR_TIME_STEP = 8
+PR_TISSUE_STRESS_ZZ = 9
 
 # source rows
 SRC_KIND = 0
@@ -80,210 +93,251 @@ SRC_AMP = 3
 SRC_T_ON = 4
 SRC_T_OFF = 5
 SRC_DAMP = 6
-N_SRC = 7
+SRC_RAMP = 7
+N_SRC = 8
 
 
 @numba.njit(cache=True, nogil=True)
-def _probe(kind, index, px, px0, pv, tx, tx0, tv, tp, tvm, proj, ledger, clock):
+def probe_value(kind, index, projectile, laminate, body, ledger, clock):
+    """The value one probe reads at the current step."""
     if kind == PR_TISSUE_DISP_Z:
-        return tx[index, 1] - tx0[index, 1]
+        return body.position[index, 1] - body.initial_position[index, 1]
     if kind == PR_TISSUE_VEL_Z:
-        return tv[index, 1]
+        return body.velocity[index, 1]
     if kind == PR_TISSUE_PRESSURE:
-        return tp[index]
+        return body.pressure[index]
     if kind == PR_TISSUE_VM:
-        return tvm[index]
+        return body.von_mises[index]
     if kind == PR_PLATE_DISP_W:
-        return px[index, 1] - px0[index, 1]
+        return laminate.position[index, 1] - laminate.initial_position[index, 1]
     if kind == PR_PLATE_VEL_W:
-        return pv[index, 1]
+        return laminate.velocity[index, 1]
     if kind == PR_PROJECTILE:
-        return proj[index]
+        return projectile.state[index]
     if kind == PR_LEDGER:
         return ledger[index]
     if kind == PR_TIME_STEP:
         return clock[CL_DT]
+    if kind == PR_TISSUE_STRESS_ZZ:
+        return body.stress[index, 1]
     return 0.0
 
 
 @numba.njit(cache=True, nogil=True)
-def _apply_sources(source, t, pf, tf, has_tissue, ledger, px, px0, pv, tx, tx0, tv, dt):
-    for k in range(source.shape[0]):
-        kind = int(source[k, SRC_KIND])
-        if kind == 0 or t < source[k, SRC_T_ON] or t >= source[k, SRC_T_OFF]:
+def _ramp(t, t_on, ramp):
+    if ramp <= 0.0:
+        return 1.0
+    return min(max((t - t_on) / ramp, 0.0), 1.0)
+
+
+@numba.njit(cache=True, nogil=True)
+def apply_sources(sources, t, dt, laminate, body, ledger):
+    """Add the source rows' forces at time t and book their work over the last step."""
+    rows = sources.rows
+    for k in range(rows.shape[0]):
+        kind = int(rows[k, SRC_KIND])
+        if kind == 0 or t < rows[k, SRC_T_ON] or t >= rows[k, SRC_T_OFF]:
             continue
-        i = int(source[k, SRC_INDEX])
-        c = int(source[k, SRC_COMP])
-        amp = source[k, SRC_AMP]
-        damp = source[k, SRC_DAMP]
-        if kind == 1 and has_tissue:
-            tf[i, c] += amp
-            ledger[EXTERNAL] += amp * tv[i, c] * dt
+        i = int(rows[k, SRC_INDEX])
+        c = int(rows[k, SRC_COMP])
+        amp = rows[k, SRC_AMP]
+        damp = rows[k, SRC_DAMP]
+        if kind == 1 and body.active:
+            body.force[i, c] += amp
+            ledger[EXTERNAL] += amp * body.velocity[i, c] * dt
         elif kind == 2:
-            pf[i, c] += amp
-            ledger[EXTERNAL] += amp * pv[i, c] * dt
+            laminate.force[i, c] += amp
+            ledger[EXTERNAL] += amp * laminate.velocity[i, c] * dt
         elif kind == 3:
-            force = -amp * (px[i, c] - px0[i, c]) - damp * pv[i, c]
-            pf[i, c] += force
-            ledger[EXTERNAL] += force * pv[i, c] * dt
-        elif kind == 4 and has_tissue:
-            force = -amp * (tx[i, c] - tx0[i, c]) - damp * tv[i, c]
-            tf[i, c] += force
-            ledger[EXTERNAL] += force * tv[i, c] * dt
+            force = (
+                -amp * (laminate.position[i, c] - laminate.initial_position[i, c])
+                - damp * laminate.velocity[i, c]
+            )
+            laminate.force[i, c] += force
+            ledger[EXTERNAL] += force * laminate.velocity[i, c] * dt
+        elif kind == 4 and body.active:
+            force = (
+                -amp * (body.position[i, c] - body.initial_position[i, c])
+                - damp * body.velocity[i, c]
+            )
+            body.force[i, c] += force
+            ledger[EXTERNAL] += force * body.velocity[i, c] * dt
+        elif kind == 5 or kind == 6:
+            ramp = rows[k, SRC_RAMP]
+            f_now = amp * _ramp(t, rows[k, SRC_T_ON], ramp)
+            f_before = amp * _ramp(t - dt, rows[k, SRC_T_ON], ramp)
+            if kind == 5 and body.active:
+                body.force[i, c] += f_now
+                ledger[EXTERNAL] += 0.5 * (f_before + f_now) * body.velocity[i, c] * dt
+            elif kind == 6:
+                laminate.force[i, c] += f_now
+                ledger[EXTERNAL] += 0.5 * (f_before + f_now) * laminate.velocity[i, c] * dt
 
 
 @numba.njit(cache=True, nogil=True)
-def evaluate_forces(
-    dt,
-    proj,
-    proj_params,
-    pr0,
-    px,
-    px0,
-    ppsi,
-    pv,
-    pvpsi,
-    pm,
-    pseg,
-    pparams,
-    pf,
-    pfc,
-    pm_psi,
-    pseg_out,
-    half_thickness,
-    has_tissue,
-    tx,
-    tx0,
-    tv,
-    tconn,
-    tmat,
-    tmat_table,
-    tstress,
-    thist,
-    thg,
-    tf,
-    tp,
-    tvm,
-    tstatus,
-    surf,
-    kc,
-    cc,
-    gap0,
-    contact_potential,
-    q1,
-    q2,
-    hg_coef,
-    ledger,
-    source,
-    t,
-    dt_contact,
-):
-    """Forces at the current configuration (state updated to it); returns the raw stable step.
+def _projectile_on_laminate(dt, t, projectile, laminate, ledger):
+    """The rod's step against the strike face and the conoid's load on the laminate.
 
-    ``dt_contact`` bounds the step from outside the kernels (contact penalty, source springs).
-
-    ``pfc`` (n, 2) receives the conoid load alone (its W column), so the driver can book the
-    work the rod actually does on the laminate.
+    The riding rod's collision partner is the conoid's mass, so it meets the conoid's mean
+    velocity, not the light centre node's (``kernels.penetration``); eroding, the centre's.
     """
-    pf[:, :] = 0.0
-    pm_psi[:] = 0.0
-    dt_raw = plate_forces(pr0, px, ppsi, pv, pvpsi, pseg, pparams, dt, pf, pm_psi, ledger, pseg_out)
-    a = conoid_radius(proj_params, t)
-    m_t = target_mass_within(px[:, 0], pm, a)
-    if dt > 0.0:
-        # the riding rod's collision partner is the conoid's mass, so it meets the conoid's
-        # velocity, not the light centre node's (penetration.py); eroding, the centre's
-        v_t = pv[0, 1]
-        if proj[PS_PHASE] == PH_RIDING:
-            v_t = conoid_mean_velocity(px[:, 0], pv[:, 1], a)
-        force = penetration_step(proj, proj_params, v_t, m_t, dt, ledger)
-    else:
-        force = 0.0
-    pfc[:, 1] = 0.0
-    conoid_load(px[:, 0], force, a, pfc)
-    pf[:, 1] += pfc[:, 1]
-    if has_tissue:
-        tf[:, :] = 0.0
-        dt_t = tissue_forces(
-            tx, tv, tconn, tmat, tmat_table, tstress, thist, thg, q1, q2, hg_coef, dt, tf,
-            ledger, tp, tvm, tstatus,
-        )  # fmt: skip
-        dt_raw = min(dt_raw, dt_t)
-        contact_forces(
-            px, pv, pf, half_thickness, tx, tv, tf, surf, kc, cc, gap0, dt, ledger, CONTACT,
-            contact_potential,
-        )  # fmt: skip
-    _apply_sources(source, t, pf, tf, has_tissue, ledger, px, px0, pv, tx, tx0, tv, dt)
-    return min(dt_raw, dt_contact)
+    radial = laminate.position[:, 0]
+    a = conoid_radius(projectile.params, t)
+    m_t = target_mass_within(radial, laminate.mass, a)
+    force = 0.0
+    if dt > 0.0 and projectile.active:
+        v_t = laminate.velocity[0, 1]
+        if projectile.state[PS_PHASE] == PH_RIDING:
+            v_t = conoid_mean_velocity(radial, laminate.velocity[:, 1], a)
+        force = penetration_step(projectile.state, projectile.params, v_t, m_t, dt, ledger)
+    laminate.rod_force[:, 1] = 0.0
+    conoid_load(radial, force, a, laminate.rod_force)
+    laminate.force[:, 1] += laminate.rod_force[:, 1]
 
 
 @numba.njit(cache=True, nogil=True)
-def advance(
-    n_steps,
-    clock,
-    proj,
-    proj_params,
-    pr0,
-    px,
-    px0,
-    ppsi,
-    pv,
-    pvpsi,
-    pm,
-    pm_rot,
-    pfix,
-    pseg,
-    pparams,
-    pf,
-    pfc,
-    pm_psi,
-    pseg_out,
-    half_thickness,
-    has_tissue,
-    tx,
-    tx0,
-    tv,
-    tm,
-    tfix,
-    tconn,
-    tmat,
-    tmat_table,
-    tstress,
-    thist,
-    thg,
-    tf,
-    tp,
-    tvm,
-    tstatus,
-    surf,
-    kc,
-    cc,
-    gap0,
-    contact_potential,
-    q1,
-    q2,
-    hg_coef,
-    ledger,
-    ledger_n,
-    source,
-    probe_kind,
-    probe_index,
-    ch_prev,
-    ch_now,
-    out,
-    out_dt,
-    out_next,
-    dt_contact,
-):
-    """Take up to ``n_steps`` steps; returns a RUN_* code.
+def evaluate_forces(dt, t, clock, projectile, laminate, contact, body, sources, energy):
+    """Forces at the current configuration (states updated to it); returns the raw stable step.
 
-    Fixed degrees of freedom: ``pfix`` (n, 3) and ``tfix`` (nn, 2) are 1.0 where the velocity
-    is held at zero (axis, frame, support). ``out`` (n_out, n_probes) receives the probes
-    interpolated linearly to ``k * out_dt``; ``out_next`` (1,) int64 is the next row to write.
+    ``dt`` is the step just taken (0 for the initial evaluation: no state change, no work
+    booked) and ``t`` the time reached. The laminate's and the body's own stable steps go to
+    the clock; the return value is the smallest of them and ``clock[CL_DT_LIMIT]``.
     """
+    ledger = energy.slots
+    dt_raw = 1.0e30
+    if laminate.active:
+        laminate.force[:, :] = 0.0
+        laminate.moment[:] = 0.0
+        dt_laminate = plate_forces(
+            laminate.reference_radius, laminate.position, laminate.rotation, laminate.velocity,
+            laminate.rotation_rate, laminate.segment_state, laminate.params, dt, laminate.force,
+            laminate.moment, ledger, laminate.segment_output,
+        )  # fmt: skip
+        clock[CL_DT_LAMINATE] = dt_laminate
+        dt_raw = dt_laminate
+        _projectile_on_laminate(dt, t, projectile, laminate, ledger)
+    if body.active:
+        body.force[:, :] = 0.0
+        dt_body = tissue_forces(
+            body.position, body.velocity, body.connectivity, body.material, body.material_table,
+            body.stress, body.history, body.hourglass, body.bulk_q1, body.bulk_q2,
+            body.hourglass_coefficient, dt, body.force, ledger, body.pressure, body.von_mises,
+            body.status,
+        )  # fmt: skip
+        clock[CL_DT_BODY] = dt_body
+        dt_raw = min(dt_raw, dt_body)
+        if laminate.active:
+            contact_forces(
+                laminate.position, laminate.velocity, laminate.force, laminate.half_thickness,
+                body.position, body.velocity, body.force, contact.surface_nodes,
+                contact.stiffness, contact.damping, contact.gap, dt, ledger, CONTACT,
+                contact.potential,
+            )  # fmt: skip
+    apply_sources(sources, t, dt, laminate, body, ledger)
+    return min(dt_raw, clock[CL_DT_LIMIT])
+
+
+@numba.njit(cache=True, nogil=True)
+def _damping_factors(alpha, dtv):
+    if alpha > 0.0:
+        return 1.0 - 0.5 * alpha * dtv, 1.0 / (1.0 + 0.5 * alpha * dtv)
+    return 1.0, 1.0
+
+
+@numba.njit(cache=True, nogil=True)
+def drift_laminate(laminate, dt, dtv, kinetic):
+    """Laminate velocities to n+1/2 and positions to n+1; returns (kinetic, rod work).
+
+    ``kinetic`` is added to (the leapfrog's kinetic energy at n); the rod work is the conoid
+    load's work over the update (J per radian), booked apart from the rod's erosion.
+    """
+    c1, c2 = _damping_factors(laminate.damping_alpha, dtv)
+    w_rod = 0.0
+    force, mass, fixed = laminate.force, laminate.mass, laminate.fixed
+    velocity, position = laminate.velocity, laminate.position
+    for i in range(position.shape[0]):
+        for c in range(2):
+            v_old = velocity[i, c]
+            if fixed[i, c] != 0.0:
+                v_new = laminate.prescribed_velocity[i, c]
+            else:
+                v_new = (c1 * v_old + dtv * force[i, c] / mass[i]) * c2
+            kinetic += 0.5 * mass[i] * v_old * v_new
+            w_rod += laminate.rod_force[i, c] * 0.5 * (v_old + v_new) * dtv
+            velocity[i, c] = v_new
+            position[i, c] += dt * v_new
+        w_old = laminate.rotation_rate[i]
+        if fixed[i, 2] != 0.0:
+            w_new = laminate.prescribed_velocity[i, 2]
+        else:
+            w_new = (c1 * w_old + dtv * laminate.moment[i] / laminate.rotary_inertia[i]) * c2
+        kinetic += 0.5 * laminate.rotary_inertia[i] * w_old * w_new
+        laminate.rotation_rate[i] = w_new
+        laminate.rotation[i] += dt * w_new
+    return kinetic, w_rod
+
+
+@numba.njit(cache=True, nogil=True)
+def drift_body(body, dt, dtv, kinetic):
+    """Body velocities to n+1/2 and positions to n+1; returns ``kinetic`` plus the body's."""
+    c1, c2 = _damping_factors(body.damping_alpha, dtv)
+    force, mass, fixed = body.force, body.mass, body.fixed
+    velocity, position = body.velocity, body.position
+    for i in range(position.shape[0]):
+        for c in range(2):
+            v_old = velocity[i, c]
+            if fixed[i, c] != 0.0:
+                v_new = body.prescribed_velocity[i, c]
+            else:
+                v_new = (c1 * v_old + dtv * force[i, c] / mass[i]) * c2
+            kinetic += 0.5 * mass[i] * v_old * v_new
+            velocity[i, c] = v_new
+            position[i, c] += dt * v_new
+    return kinetic
+
+
+@numba.njit(cache=True, nogil=True)
+def _record(recorder, t_old, t, dt, projectile, laminate, body, ledger, clock):
+    """Read every probe and interpolate it linearly onto the rows due in (t_old, t]."""
+    n_probes = recorder.kind.shape[0]
+    for k in range(n_probes):
+        recorder.previous[k] = recorder.current[k]
+        recorder.current[k] = probe_value(
+            recorder.kind[k], recorder.index[k], projectile, laminate, body, ledger, clock
+        )
+    rows = recorder.rows
+    interval = recorder.interval_s
+    while recorder.next_row[0] < rows.shape[0] and recorder.next_row[0] * interval <= t + 1e-15:
+        row = recorder.next_row[0]
+        w = (row * interval - t_old) / dt if dt > 0.0 else 1.0
+        for k in range(n_probes):
+            rows[row, k] = recorder.previous[k] + w * (recorder.current[k] - recorder.previous[k])
+        recorder.next_row[0] += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def start_recording(recorder, projectile, laminate, body, ledger, clock):
+    """Read every probe at the initial state (the value the first interval starts from)."""
+    for k in range(recorder.kind.shape[0]):
+        recorder.current[k] = probe_value(
+            recorder.kind[k], recorder.index[k], projectile, laminate, body, ledger, clock
+        )
+
+
+@numba.njit(cache=True, nogil=True)
+def _finite_state(dt_raw, projectile, laminate):
+    if not math.isfinite(dt_raw):
+        return False
+    if laminate.active and not math.isfinite(laminate.position[0, 1]):
+        return False
+    return not (projectile.active and not math.isfinite(projectile.state[PS_V]))
+
+
+@numba.njit(cache=True, nogil=True)
+def advance(n_steps, clock, projectile, laminate, contact, body, sources, energy, recorder):
+    """Take up to ``n_steps`` steps; returns a RUN_* code."""
     tssfac = clock[CL_TSSFAC]
-    n_out = out.shape[0]
-    n_pr = probe_kind.shape[0]
+    ledger = energy.slots
     for _ in range(n_steps):
         t = clock[CL_T]
         if t >= clock[CL_T_END] - 1e-15:
@@ -293,81 +347,42 @@ def advance(
             clock[CL_DT_MIN] = dt  # the stable step, before the last step is clipped to t_end
         if t + dt > clock[CL_T_END]:
             dt = clock[CL_T_END] - t
-        # central difference with a varying step:
-        # v_{n+1/2} = v_{n-1/2} + a_n (dt_{n-1/2} + dt_{n+1/2})/2
-        # (LS-DYNA Theory Manual, time integration); the first step starts from rest at half a step
-        dtv = 0.5 * (clock[CL_DT] + dt)
-        ke = 0.0
-        w_rod = 0.0  # work of the conoid load on the laminate over this update (J/rad)
-        # velocities to n+1/2 and positions to n+1 (laminate)
-        for i in range(px.shape[0]):
-            for c in range(2):
-                v_old = pv[i, c]
-                v_new = (v_old + dtv * pf[i, c] / pm[i]) * (1.0 - pfix[i, c])
-                ke += 0.5 * pm[i] * v_old * v_new
-                w_rod += pfc[i, c] * 0.5 * (v_old + v_new) * dtv
-                pv[i, c] = v_new
-                px[i, c] += dt * v_new
-            w_old = pvpsi[i]
-            w_new = (w_old + dtv * pm_psi[i] / pm_rot[i]) * (1.0 - pfix[i, 2])
-            ke += 0.5 * pm_rot[i] * w_old * w_new
-            pvpsi[i] = w_new
-            ppsi[i] += dt * w_new
-        if has_tissue:
-            for i in range(tx.shape[0]):
-                for c in range(2):
-                    v_old = tv[i, c]
-                    v_new = (v_old + dtv * tf[i, c] / tm[i]) * (1.0 - tfix[i, c])
-                    ke += 0.5 * tm[i] * v_old * v_new
-                    tv[i, c] = v_new
-                    tx[i, c] += dt * v_new
+        dtv = 0.5 * (clock[CL_DT] + dt)  # the first step starts from rest at half a step
+        kinetic, w_rod = drift_laminate(laminate, dt, dtv, 0.0)
+        kinetic = drift_body(body, dt, dtv, kinetic)
         # ERODED is the rod's kinetic energy lost minus the work it actually did on the
-        # laminate, as the laminate received it (the kernel's own trapezoid estimate is
-        # replaced: its work is added back below)
+        # laminate, as the laminate received it (the kernel's own estimate is replaced: its
+        # work is added back below)
         ledger[ERODED] -= w_rod
-        # the balance is taken here, at step n: kinetic energy at n with every other slot as
-        # booked up to n (the force call below books the work of n -> n+1)
-        ledger[KINETIC] = ke + projectile_kinetic_energy(proj)
+        # the balance at step n: kinetic energy at n with every other slot as booked up to n
+        # (the force call below books the work of n -> n+1)
+        ledger[KINETIC] = kinetic + projectile_kinetic_energy(projectile.state)
         for k in range(ledger.shape[0]):
-            ledger_n[k] = ledger[k]
+            energy.at_step[k] = ledger[k]
         t_new = t + dt
-        work_est = proj[PS_WORK]
+        work_before = projectile.state[PS_WORK]
         dt_raw = evaluate_forces(
-            dt, proj, proj_params, pr0, px, px0, ppsi, pv, pvpsi, pm, pseg, pparams, pf, pfc,
-            pm_psi, pseg_out, half_thickness, has_tissue, tx, tx0, tv, tconn, tmat, tmat_table,
-            tstress,
-            thist, thg, tf, tp, tvm, tstatus, surf, kc, cc, gap0, contact_potential, q1, q2,
-            hg_coef, ledger,
-            source, t_new, dt_contact,
-        )  # fmt: skip
-        ledger[ERODED] += (proj[PS_WORK] - work_est) / TWO_PI
+            dt, t_new, clock, projectile, laminate, contact, body, sources, energy
+        )
+        ledger[ERODED] += (projectile.state[PS_WORK] - work_before) / TWO_PI
         clock[CL_T] = t_new
         clock[CL_DT] = dt
         clock[CL_DT_RAW] = dt_raw
         clock[CL_STEPS] += 1.0
-        if tstatus[0] != 0:
+        if body.status[0] != 0:
             return RUN_TISSUE_FAILED
-        if not (math.isfinite(dt_raw) and math.isfinite(px[0, 1]) and math.isfinite(proj[PS_V])):
+        if not _finite_state(dt_raw, projectile, laminate):
             return RUN_NONFINITE
-        # probes, interpolated onto the output grid
-        for k in range(n_pr):
-            ch_prev[k] = ch_now[k]
-            ch_now[k] = _probe(
-                probe_kind[k], probe_index[k], px, px0, pv, tx, tx0, tv, tp, tvm, proj, ledger_n,
-                clock,
-            )  # fmt: skip
-        while out_next[0] < n_out and out_next[0] * out_dt <= t_new + 1e-15:
-            row = out_next[0]
-            w = (row * out_dt - t) / dt if dt > 0.0 else 1.0
-            for k in range(n_pr):
-                out[row, k] = ch_prev[k] + w * (ch_now[k] - ch_prev[k])
-            out_next[0] += 1
+        _record(recorder, t, t_new, dt, projectile, laminate, body, energy.at_step, clock)
     return RUN_CHUNK_DONE
 
 
-def new_clock(t_end: float, tssfac: float) -> np.ndarray:
+def new_clock(t_end: float, tssfac: float, dt_limit: float = 1.0e30) -> np.ndarray:
     clock = np.zeros(N_CLOCK)
     clock[CL_T_END] = t_end
     clock[CL_TSSFAC] = tssfac
     clock[CL_DT_MIN] = 1e30
+    clock[CL_DT_LIMIT] = dt_limit
+    clock[CL_DT_LAMINATE] = 1e30
+    clock[CL_DT_BODY] = 1e30
     return clock

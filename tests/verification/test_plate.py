@@ -1,18 +1,18 @@
 """Verification of the laminate shell kernel (PHYSICS.md section 5, item 5).
 
-Each test drives ``plate_forces`` with the central-difference scheme of the model's driver
-(``_run_plate`` below, a test-only copy: velocities at half steps, BCs u_r = psi = 0 on the
-axis, optional clamped edge) and compares with an analytic answer.
+Each test drives ``plate_forces`` through the product's integrator (``_run_plate`` below sets up
+the laminate alone: BCs u_r = psi = 0 on the axis, optional clamped edge) and compares with an
+analytic answer.
 """
 
 import math
 
-import numba
 import numpy as np
 import pytest
 
 from solver.kernels import ledger as lg
 from solver.kernels import plate as pk
+from solver.kernels import timeloop as tl
 from solver.kernels.penetration import conoid_load
 from solver.plate_mesh import (
     build_plate,
@@ -24,67 +24,84 @@ from solver.plate_mesh import (
     plate_params_from_moduli,
     ply_failure_map,
 )
+from solver.state import (
+    EnergyLedger,
+    empty_body,
+    empty_contact,
+    empty_laminate,
+    empty_projectile,
+    new_recorder,
+    new_sources,
+)
 
 
-@numba.njit(cache=True)
+def _load_rows(n, shares, t_tab, force_tab):
+    """Source rows (kind 6) of a piecewise-linear total force ``force_tab`` at ``t_tab``,
+    shared over the nodes by ``shares``: a step to the first value, then one ramp a segment."""
+    rows = []
+    ramps = [(0.0, force_tab[0], 0.0)] + [
+        (t_tab[j], force_tab[j + 1] - force_tab[j], t_tab[j + 1] - t_tab[j])
+        for j in range(len(t_tab) - 1)
+    ]
+    for t_on, amp, ramp in ramps:
+        for i in range(n):
+            if amp != 0.0 and shares[i] != 0.0:
+                row = np.zeros(tl.N_SRC)
+                row[tl.SRC_KIND] = 6.0
+                row[tl.SRC_INDEX] = i
+                row[tl.SRC_COMP] = 1
+                row[tl.SRC_AMP] = amp * shares[i]
+                row[tl.SRC_T_ON] = t_on
+                row[tl.SRC_T_OFF] = 1.0e30
+                row[tl.SRC_RAMP] = ramp
+                rows.append(row)
+    return np.array(rows) if rows else None
+
+
 def _run_plate(
     r0, X, psi, m, m_psi, seg_state, params, t_tab, force_tab, load_radius, t_end,
     tssfac, damping, clamp_edge, drive_w0, ledger, hist,
 ):  # fmt: skip
-    """Central-difference driver of one plate; returns (W_ext, KE, n_steps).
+    """One plate through the product's integrator (``timeloop.advance``, empty projectile and
+    body); returns (W_ext, KE, n_steps). ``X``, ``psi``, ``seg_state`` and ``ledger`` are
+    updated in place.
 
-    External load: ``conoid_load`` of the total force interpolated from (t_tab, force_tab) over
-    r <= load_radius. ``drive_w0`` >= 0 prescribes node 0's W velocity (and holds its R).
-    ``damping`` is mass-proportional (dynamic relaxation). ``hist[k]`` = W of node 0 by step.
+    External load: the total force interpolated from (t_tab, force_tab), shared as
+    ``conoid_load`` shares it over r <= load_radius of the reference geometry (source rows of
+    kind 6). ``drive_w0`` >= 0 prescribes node 0's W velocity. ``damping`` is mass-proportional
+    (dynamic relaxation). ``hist[k]`` = W of node 0 by step (sampled at the first step).
     """
     n = X.shape[0]
-    v = np.zeros((n, 2))
-    vpsi = np.zeros(n)
-    f = np.zeros((n, 2))
-    fext = np.zeros((n, 2))
-    mp = np.zeros(n)
-    seg_out = np.zeros((n - 1, pk.N_SEG_OUT))
-    dt = tssfac * pk.plate_forces(
-        r0, X, psi, v, vpsi, seg_state, params, 0.0, f, mp, ledger, seg_out
-    )
-    conoid_load(X[:, 0], np.interp(0.0, t_tab, force_tab), load_radius, fext)
-    t = 0.0
-    w_ext = 0.0
-    ke = 0.0
-    k = 0
-    while t < t_end:
-        for i in range(n):
-            for c in range(2):
-                v[i, c] += dt * (f[i, c] + fext[i, c]) / m[i]
-                v[i, c] *= 1.0 - damping * dt
-            vpsi[i] += dt * mp[i] / m_psi[i]
-            vpsi[i] *= 1.0 - damping * dt
-        v[0, 0] = 0.0
-        vpsi[0] = 0.0
-        if drive_w0 >= 0.0:
-            v[0, 1] = drive_w0
-        if clamp_edge:
-            v[n - 1, 0] = 0.0
-            v[n - 1, 1] = 0.0
-            vpsi[n - 1] = 0.0
-        for i in range(n):
-            X[i, 0] += dt * v[i, 0]
-            X[i, 1] += dt * v[i, 1]
-            psi[i] += dt * vpsi[i]
-        t += dt
-        f[:, :] = 0.0
-        mp[:] = 0.0
-        dt_new = pk.plate_forces(r0, X, psi, v, vpsi, seg_state, params, dt, f, mp, ledger, seg_out)
-        w_ext += 0.5 * dt * np.sum(fext[:, 1] * v[:, 1])
-        fext[:, :] = 0.0
-        conoid_load(X[:, 0], np.interp(t, t_tab, force_tab), load_radius, fext)
-        w_ext += 0.5 * dt * np.sum(fext[:, 1] * v[:, 1])
-        if k < hist.shape[0]:
-            hist[k] = X[0, 1]
-        k += 1
-        dt = min(dt, tssfac * dt_new)
-    ke = 0.5 * np.sum(m * (v[:, 0] ** 2 + v[:, 1] ** 2)) + 0.5 * np.sum(m_psi * vpsi**2)
-    return w_ext, ke, k
+    fixed = np.zeros((n, 3))
+    fixed[0, 0] = fixed[0, 2] = 1.0  # the axis: no radial motion, no rotation
+    prescribed = np.zeros((n, 3))
+    if drive_w0 >= 0.0:
+        fixed[0, 1] = 1.0
+        prescribed[0, 1] = drive_w0
+    if clamp_edge:
+        fixed[n - 1, :] = 1.0
+    laminate = empty_laminate()._replace(
+        reference_radius=r0, position=X, initial_position=X.copy(), rotation=psi,
+        velocity=np.zeros((n, 2)), rotation_rate=np.zeros(n), mass=m, rotary_inertia=m_psi,
+        fixed=fixed, prescribed_velocity=prescribed, segment_state=seg_state, params=params,
+        force=np.zeros((n, 2)), rod_force=np.zeros((n, 2)), moment=np.zeros(n),
+        segment_output=np.zeros((n - 1, pk.N_SEG_OUT)), half_thickness=0.0,
+        damping_alpha=float(damping), active=True,
+    )  # fmt: skip
+    shares = np.zeros((n, 2))
+    conoid_load(X[:, 0].copy(), 1.0, load_radius, shares)
+    energy = EnergyLedger(ledger, np.zeros(lg.N_SLOTS))
+    states = (empty_projectile(), laminate, empty_contact(), empty_body(),
+              new_sources(_load_rows(n, shares[:, 1], t_tab, force_tab)), energy)  # fmt: skip
+    clock = tl.new_clock(t_end, tssfac)
+    clock[tl.CL_DT_RAW] = tl.evaluate_forces(0.0, 0.0, clock, *states)
+    interval = tssfac * clock[tl.CL_DT_RAW]
+    recorder = new_recorder([tl.PR_PLATE_DISP_W], [0], hist.shape[0], interval)
+    tl.start_recording(recorder, states[0], laminate, states[3], energy.at_step, clock)
+    while tl.advance(100_000, clock, *states, recorder) == tl.RUN_CHUNK_DONE:
+        pass
+    hist[: recorder.next_row[0]] = recorder.rows[: recorder.next_row[0], 0]
+    return float(ledger[lg.EXTERNAL]), float(energy.at_step[lg.KINETIC]), int(recorder.next_row[0])
 
 
 def _uhmwpe_params(**over):

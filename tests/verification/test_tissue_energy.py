@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tissue_cases import push_surface
+from tissue_cases import TissueRun, push_surface
 
 from solver.kernels.ledger import INTERNAL, VISCOUS
 from solver.kernels.tissue_materials import ELASTIC, material_row, material_table
 from solver.tissue_mesh import graded_edges, structured_mesh
-from solver.tissue_only import TissueRun
 
 
 def _blob_run(v0, q1, q2, row):

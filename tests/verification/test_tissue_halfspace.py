@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tissue_cases import centroid_z, crossing_time, push_surface
+from tissue_cases import TissueRun, centroid_z, crossing_time, push_surface
 
 from solver.kernels.ledger import HOURGLASS, INTERNAL
 from solver.kernels.tissue_materials import ELASTIC, material_row, material_table
@@ -24,7 +24,6 @@ from solver.tissue_mesh import (
     structured_mesh,
     surface_nodes,
 )
-from solver.tissue_only import TissueRun
 
 
 @pytest.mark.parametrize(
@@ -46,7 +45,7 @@ def test_p_wave_arrival_on_axis(params):
     c_p = np.sqrt((k + 4.0 * g / 3.0) / rho)
     e = element_at(x0, conn, 0.25e-3, 0.03025)
     run.start()
-    out = run.advance(int(0.036 / c_p / run.clock[2]), rec_elems=[e], stride=1)
+    out = run.advance(int(0.036 / c_p / run.next_dt), rec_elems=[e], stride=1)
     assert run.state["status"][0] == 0
     t_arr = crossing_time(out["t"], -out["szz"][:, 0], 0.5 * p0)
     assert t_arr == pytest.approx(centroid_z(run, e) / c_p, rel=0.01)

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from tissue_cases import column, push_surface
+from tissue_cases import TissueRun, column, push_surface
 
 from solver.kernels.tissue_laws import material_update
 from solver.kernels.tissue_materials import (
@@ -40,7 +40,6 @@ from solver.tissue_mesh import (
     structured_mesh,
     surface_nodes,
 )
-from solver.tissue_only import TissueRun
 
 
 def test_material_row_validates_names_and_values():

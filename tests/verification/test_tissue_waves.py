@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tissue_cases import centroid_z, column, crossing_time, push_surface
+from tissue_cases import TissueRun, centroid_z, column, crossing_time, push_surface
 
 from solver.kernels.tissue_materials import (
     BONE,
@@ -23,7 +23,6 @@ from solver.kernels.tissue_materials import (
     wave_modulus0,
 )
 from solver.tissue_mesh import element_at, structured_mesh
-from solver.tissue_only import TissueRun
 
 MUSCLE = material_row(ELASTIC)
 SHEAR_STIFF = material_row(ELASTIC, rho=1500.0, K=1.0e9, G=0.5e9)
@@ -43,7 +42,7 @@ def test_column_wave_arrival_matches_p_wave_speed(row):
     depths = (0.04, 0.08)
     elems = [element_at(run.x0, run.conn, 0.5e-3, d + 0.5e-3) for d in depths]
     run.start()
-    out = run.advance(int(0.09 / c / run.clock[2]), rec_elems=elems, stride=1)
+    out = run.advance(int(0.09 / c / run.next_dt), rec_elems=elems, stride=1)
     assert run.state["status"][0] == 0
     t_arr = [crossing_time(out["t"], -out["szz"][:, j], 0.5 * p0) for j in range(2)]
     z = [centroid_z(run, e) for e in elems]
@@ -82,7 +81,7 @@ def test_interface_transmitted_stress(case):
     run.start()
     t_end = l1 / c1 + run2 / c2
     while run.t < t_end:
-        run.advance(max(1, min(1000, int((t_end - run.t) / run.clock[2]))))
+        run.advance(max(1, min(1000, int((t_end - run.t) / run.next_dt))))
     assert run.state["status"][0] == 0
     zc = x0[conn, 1].mean(axis=1)
     plateau = (zc > l1 + 0.15 * run2) & (zc < l1 + 0.6 * run2)
@@ -98,7 +97,7 @@ def _symmetric_impact(v0, q1, q2, n=100, dz=1e-3):
     run.v[:, 1] = np.where(z < half - 1e-9, v0, np.where(z < half + 1e-9, 0.5 * v0, 0.0))
     c = p_wave_speed(MUSCLE)
     run.start()
-    run.advance(int(0.5 * half / c / run.clock[2]))
+    run.advance(int(0.5 * half / c / run.next_dt))
     zc = run.x0[run.conn, 1].mean(axis=1)
     szz = -run.state["stress"][:, 1]
     plateau = np.abs(zc - half) < 0.3 * half
