@@ -83,16 +83,11 @@ _jit = numba.njit(cache=True, nogil=True)
 
 
 @_jit
-def _vp_row(q, t, log_t, y, work, amp, jtj, grad):  # pragma: no cover (compiled)
+def _vp_ssr(q, t, log_t, y, work, amp, aux):  # pragma: no cover (compiled)
     """Variable projection at q = ln(tr, p, td, tc) (4,) (Golub & Pereyra 1973): the amplitudes
     ``amp`` = (A, C) of the linear least squares ``y ~ A b1 + C b2``, b1 = expit(p ln(t/tr))
-    exp(-t/td), b2 = 1 - exp(-t/tc); the Gauss-Newton ``jtj`` = J^T J (4, 4) and ``grad`` =
-    J^T r (4,) of r(q) = A b1 + C b2 - y; returns the SSR. ``work`` is (7, N) scratch.
-
-    With Phi = [b1 b2], G = Phi^T Phi and w_j = d(column)/dq_j (columns 1, 1, 1, 2 for
-    j = tr, p, td, tc), the exact Jacobian is ``J_j = c_j w_j - Phi G^-1 (c_j Phi^T w_j +
-    e_col (w_j . r))``, c_j the column's amplitude.
-    """
+    exp(-t/td), b2 = 1 - exp(-t/tc); returns the SSR of r(q) = A b1 + C b2 - y. ``work`` (7, N)
+    and ``aux`` (6,) keep what :func:`_vp_jacobian` needs at the same q."""
     n = t.size
     ltr, p, itd, itc = q[0], math.exp(q[1]), math.exp(-q[2]), math.exp(-q[3])
     g11 = g12 = g22 = h1 = h2 = 0.0
@@ -120,16 +115,32 @@ def _vp_row(q, t, log_t, y, work, amp, jtj, grad):  # pragma: no cover (compiled
     A = (h1 * g22 - g12 * h2) / det
     C = (g11 * h2 - g12 * h1) / det
     amp[0], amp[1] = A, C
-    c = (A, A, A, C)
+    aux[0], aux[1], aux[2], aux[3], aux[4], aux[5] = p, g11, g12, g22, det, 0.0
     ssr = 0.0
+    for i in range(n):
+        r = A * work[0, i] + C * work[1, i] - y[i]
+        work[6, i] = r
+        ssr += r * r
+    return ssr
+
+
+@_jit
+def _vp_jacobian(n, work, amp, aux, jtj, grad):  # pragma: no cover (compiled)
+    """The Gauss-Newton ``jtj`` = J^T J (4, 4) and ``grad`` = J^T r (4,) of the projected
+    residual at the q of the last :func:`_vp_ssr` (its ``work``, ``amp``, ``aux``).
+
+    With Phi = [b1 b2], G = Phi^T Phi and w_j = d(column)/dq_j (columns 1, 1, 1, 2 for
+    j = tr, p, td, tc), the exact Jacobian is ``J_j = c_j w_j - Phi G^-1 (c_j Phi^T w_j +
+    e_col (w_j . r))``, c_j the column's amplitude.
+    """
+    A, C = amp[0], amp[1]
+    p, g11, g12, g22, det = aux[0], aux[1], aux[2], aux[3], aux[4]
+    c = (A, A, A, C)
     wr = [0.0, 0.0, 0.0, 0.0]
     wb1 = [0.0, 0.0, 0.0, 0.0]
     wb2 = [0.0, 0.0, 0.0, 0.0]
     for i in range(n):
-        b1, b2 = work[0, i], work[1, i]
-        r = A * b1 + C * b2 - y[i]
-        work[6, i] = r
-        ssr += r * r
+        b1, b2, r = work[0, i], work[1, i], work[6, i]
         g = b1 * (1.0 - work[3, i])
         w = (-p * g, work[2, i] * g, b1 * work[4, i], (b2 - 1.0) * work[5, i])
         for j in range(4):
@@ -159,6 +170,14 @@ def _vp_row(q, t, log_t, y, work, amp, jtj, grad):  # pragma: no cover (compiled
     for j in range(4):
         for m in range(j):
             jtj[j, m] = jtj[m, j]
+
+
+@_jit
+def _vp_row(q, t, log_t, y, work, amp, jtj, grad):  # pragma: no cover (compiled)
+    """:func:`_vp_ssr` and :func:`_vp_jacobian` at q in one call; returns the SSR."""
+    aux = np.empty(6)
+    ssr = _vp_ssr(q, t, log_t, y, work, amp, aux)
+    _vp_jacobian(t.size, work, amp, aux, jtj, grad)
     return ssr
 
 
@@ -203,14 +222,16 @@ def _lm_rows(q, t, log_t, y, lo, hi, max_iter, ftol, merge, ssr, amp, converged)
     n_rows = q.shape[0]
     work = np.empty((7, t.size))
     jtj, grad = np.empty((4, 4)), np.empty(4)
-    jtj_new, grad_new = np.empty((4, 4)), np.empty(4)
-    amp_new = np.empty(2)
+    amp_new, aux = np.empty(2), np.empty(6)
     lhs, step, q_new = np.empty((4, 4)), np.empty(4), np.empty(4)
     floor = 1e-28 * np.dot(y, y)
+    n = t.size
     for k in range(n_rows):
         for j in range(4):
             q[k, j] = min(max(q[k, j], lo[j]), hi[j])
-        f = _vp_row(q[k], t, log_t, y, work, amp[k], jtj, grad)
+        f = _vp_ssr(q[k], t, log_t, y, work, amp[k], aux)
+        if max_iter > 0:
+            _vp_jacobian(n, work, amp[k], aux, jtj, grad)
         converged[k] = False
         lam, nu = 1e-3, 2.0
         for _ in range(max_iter):
@@ -230,14 +251,14 @@ def _lm_rows(q, t, log_t, y, lo, hi, max_iter, ftol, merge, ssr, amp, converged)
                 pred -= 2.0 * grad[j] * step[j]
                 for m in range(4):
                     pred -= step[j] * jtj[j, m] * step[m]
-            f_new = _vp_row(q_new, t, log_t, y, work, amp_new, jtj_new, grad_new)
+            f_new = _vp_ssr(q_new, t, log_t, y, work, amp_new, aux)
             gain = f - f_new
             if math.isfinite(f_new) and gain > 0.0:
+                # the Jacobian only at an accepted point (a rejected step needs its SSR alone)
+                _vp_jacobian(n, work, amp_new, aux, jtj, grad)
                 rho = min(gain / pred, 1.0) if pred > 0.0 else 0.0
                 q[k, :] = q_new
                 amp[k, :] = amp_new
-                jtj[:, :] = jtj_new
-                grad[:] = grad_new
                 f_old, f = f, f_new
                 lam = max(lam * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 1e-12)
                 nu = 2.0
@@ -290,8 +311,13 @@ def _grid_starts(t: np.ndarray, y: np.ndarray, keep: int) -> np.ndarray:
     span = max(float(t[-1]), 1e-12)
     tr, p, td = np.meshgrid(span * _TR, _P, span * _TD, indexing="ij")  # (n_tr, n_p, n_td)
     q1 = np.log(np.stack((tr.ravel(), p.ravel(), td.ravel()), axis=1))
-    q = np.column_stack((q1, np.zeros(q1.shape[0])))
-    b1 = _bases(q, t, np.log(t))[4]  # (n_tr n_p n_td, N)
+    # b1 = expit(p ln(t/tr)) exp(-t/td) factors into a (tr, p) rise times a td decay: each is
+    # evaluated once (as _bases does, element by element) and the grid is their product
+    q_rise = q1[:: _TD.size, :2]  # (n_tr n_p, 2) rows of ln(tr, p)
+    z = np.exp(q_rise[:, 1:2]) * (np.log(t) - q_rise[:, 0:1])
+    np.maximum(z, _Z_MIN, out=z)
+    decay = np.exp(-(t * np.exp(-q1[: _TD.size, 2:3])))  # (n_td, N)
+    b1 = (expit(z)[:, None, :] * decay[None, :, :]).reshape(q1.shape[0], t.size)
     b2 = -np.expm1(-t[None, :] / (span * _TC[:, None]))  # (n_tc, N)
     g11, r1 = (b1 * b1).sum(1)[:, None], (b1 @ y)[:, None]
     g12 = b1 @ b2.T

@@ -41,6 +41,38 @@ from .stages import window_mask
 __all__ = ["displacement_form", "fit_channels", "fit_displacement", "fit_stress", "stress_form"]
 
 
+_D_GRID = np.concatenate((-np.geomspace(60.0, 0.1, 30), np.geomspace(0.1, 60.0, 30)))  # d T
+_CANDIDATE_RTOL = 1e-6  # grid points this close to the batched best are re-solved by lstsq
+
+
+def _start_candidates(t: np.ndarray, y: np.ndarray, d_grid: np.ndarray) -> np.ndarray:
+    """Indices (ascending) of the grid values of d whose batched SSR is within
+    ``_CANDIDATE_RTOL`` of the smallest (plus a rounding allowance), or not finite.
+
+    The SSR of ``y ~ a + b t + k exp(d (t - t_ref))`` for every d at once: y and each
+    exponential are projected off the orthonormal basis of (1, t), the exponential's amplitude
+    is the 1D least-squares one, and the SSR is summed from the explicit residual. Only the
+    candidates are then solved by ``lstsq`` and compared exactly, so the start chosen is the
+    one the full grid of ``lstsq`` solves gives.
+    """
+    t_ref = np.where(d_grid > 0, t[-1], t[0])
+    e = np.exp(d_grid[:, None] * (t[None, :] - t_ref[:, None]))  # (n_d, N)
+    q, _ = np.linalg.qr(np.column_stack((np.ones_like(t), t)))
+    y_perp = y - q @ (q.T @ y)
+    e_perp = e - (e @ q) @ q.T
+    norm2 = np.einsum("ij,ij->i", e_perp, e_perp)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.where(norm2 > 0.0, (e_perp @ y_perp) / norm2, 0.0)
+    res = y_perp[None, :] - k[:, None] * e_perp
+    ssr = np.einsum("ij,ij->i", res, res)
+    finite = np.isfinite(ssr)
+    if not np.any(finite):
+        return np.arange(d_grid.size)
+    floor = float(ssr[finite].min())
+    tol = _CANDIDATE_RTOL * floor + 1e-12 * float(y_perp @ y_perp) + 1e-300
+    return np.flatnonzero(~finite | (ssr <= floor + tol))
+
+
 def fit_displacement(t_us: np.ndarray, y_mm: np.ndarray) -> dict[str, Any]:
     """Fit ``y = a + b t + c exp(d t)`` (t in us from the window start, y in mm).
 
@@ -58,14 +90,14 @@ def fit_displacement(t_us: np.ndarray, y_mm: np.ndarray) -> dict[str, Any]:
         out["message"] = reason
         return out
     span = max(float(t[-1] - t[0]), 1e-12)
+    d_grid = _D_GRID / span
     best: tuple[float, float, np.ndarray] | None = None
-    for g in np.concatenate((-np.geomspace(60.0, 0.1, 30), np.geomspace(0.1, 60.0, 30))):
-        d = g / span
+    for d in d_grid[_start_candidates(t, y, d_grid)]:
         basis = np.column_stack((np.ones_like(t), t, np.exp(d * (t - (t[-1] if d > 0 else t[0])))))
         coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
         ssr = float(np.sum((basis @ coef - y) ** 2))
         if best is None or ssr < best[0]:
-            best = (ssr, d, coef)
+            best = (ssr, float(d), coef)
     assert best is not None
     _, d0, (a0, b0, k0) = best
     t_ref = float(t[-1] if d0 > 0 else t[0])
