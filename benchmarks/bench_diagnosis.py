@@ -17,8 +17,8 @@ from pathlib import Path
 
 from solver import simulate, warm_up
 from solver.spec import parse_spec, with_effects
-from solver.validation.diagnose import diagnose
-from solver.validation.diagnosis_synthetic import synthetic_measurement
+from solver.validation.diagnosis.diagnose import diagnose
+from solver.validation.diagnosis.synthetic import synthetic_measurement
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -89,7 +89,7 @@ def run_command(argv: list[str]) -> int:
 
 def write_histories(result: Any, path: str, *, sequence: bool) -> list[Path]:
     """The measurement CSV of FORMATS.md; for a sequence OUT.shot1.csv ... OUT.shotN.csv."""
-    from .validation.io_csv import write_histories_csv
+    from .validation.io.io_csv import write_histories_csv
 
     target = Path(path)
     if not sequence:
@@ -197,7 +197,7 @@ def compare_command(argv: list[str]) -> int:
         result = simulate(spec)
         report = compare(result.histories[0], measurement)
         if args.diagnose:
-            from .validation.diagnose import diagnose
+            from .validation.diagnosis.diagnose import diagnose
 
             report["diagnosis"] = diagnose(spec, measurement)
         else:

@@ -9,7 +9,7 @@ from __future__ import annotations
 from importlib import resources
 from typing import Any
 
-from . import simulate
+from .model import simulate
 from .outputs.paper_compare import compare_with_paper
 from .spec import parse_spec
 

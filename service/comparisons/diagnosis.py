@@ -1,6 +1,6 @@
 """Diagnosis as part of a comparison job: the solver's planned rounds fanned out as child jobs.
 
-``solver.validation.diagnose`` plans its solves in rounds (``plan_diagnosis``,
+``solver.validation.diagnosis.diagnose`` plans its solves in rounds (``plan_diagnosis``,
 ``advance_diagnosis``, ``finish_diagnosis``). Each round's solves become child ``simulation``
 jobs (payload ``diagnosis_round`` and ``diagnosis_key``) and the comparison job continues when
 the last of them has ended; no worker waits. Between steps nothing is kept but the children:
@@ -31,7 +31,7 @@ _NEEDED = ("plan_diagnosis", "advance_diagnosis", "finish_diagnosis")
 def module() -> ModuleType | None:
     """The solver's diagnosis module when it offers the plan/advance/finish split, else None."""
     try:
-        mod = importlib.import_module("solver.validation.diagnose")
+        mod = importlib.import_module("solver.validation.diagnosis.diagnose")
     except ImportError:
         return None
     if not all(callable(getattr(mod, name, None)) for name in _NEEDED):
@@ -67,7 +67,7 @@ def sequence_shots(spec: dict[str, Any], names: list[str]) -> int:
     """The number of shots when ``spec`` is a sequence and the measurement names its channels
     ``shot<k>.<channel>`` (the solver's sequence naming), else 0."""
     from solver.validation import ComparisonError
-    from solver.validation.diagnosis_sequence import is_sequence, n_shots, split_shot_channel
+    from solver.validation.diagnosis.sequence import is_sequence, n_shots, split_shot_channel
 
     if not (is_sequence(spec) and names):
         return 0
@@ -81,7 +81,7 @@ def sequence_shots(spec: dict[str, Any], names: list[str]) -> int:
 
 def shot_histories(session: Any, tenant_id: int, job_id: str, shots: int) -> Any:
     """Every shot's histories of a stored run, merged under ``shot<k>.<channel>`` names."""
-    from solver.validation.diagnosis_sequence import merge_histories
+    from solver.validation.diagnosis.sequence import merge_histories
 
     from ..jobs import service as jobs_service
 

@@ -241,7 +241,7 @@ def plot(session: Session, *, tenant_id: int, comparison_id: str, channel: str |
         )
     shot, channel_name = int(report.get("shot", 1)), name
     if report.get("shots"):  # a sequence compared as a whole: shot<k>.<channel> names
-        from solver.validation.diagnosis_sequence import split_shot_channel
+        from solver.validation.diagnosis.sequence import split_shot_channel
 
         shot, channel_name = split_shot_channel(name)
     model = jobs_service.get_histories(

@@ -79,6 +79,6 @@ def to_npz(hist: Histories) -> bytes:
 
 def to_csv(hist: Histories) -> str:
     """The measurement CSV of FORMATS.md (the solver's writer)."""
-    from solver.validation.io_csv import histories_csv_text
+    from solver.validation.io.io_csv import histories_csv_text
 
     return histories_csv_text(hist)

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from solver.validation.channelset import MAX_CHANNELS, ChannelSet, make_channel
-from solver.validation.inputs import check_channel_name, expected_unit
-from solver.validation.units import dimension_matches, to_si
+from solver.validation.io.inputs import check_channel_name, expected_unit
+from solver.validation.io.units import dimension_matches, to_si
 
 from ..problems import Problem
 from .schemas import MeasurementJsonIn

@@ -18,7 +18,7 @@ from sqlalchemy.orm import Session
 
 from solver.validation import MeasurementError, read_measurement
 from solver.validation.channelset import MAX_UPLOAD_BYTES, ChannelSet
-from solver.validation.readers import FORMATS
+from solver.validation.io.readers import FORMATS
 
 from ..db import Database, iso_utc, utcnow
 from ..engine import queue

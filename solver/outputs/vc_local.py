@@ -10,7 +10,7 @@ dD_local/dt is taken by central differences at the output interval (``numpy.grad
 order inside, one-sided first order at the two ends), with no filter, unless the spec asks for
 one (``impact_site.vc_filter_cfc``, PHYSICS.md 4: "no filter unless the spec asks"): then
 D_local is first passed through that SAE J211-1 / ISO 6487 channel-frequency-class filter
-(``validation.filters.cfc_filter``, the forward-backward Butterworth), and the compression, its
+(``signal.filters.cfc_filter``, the forward-backward Butterworth), and the compression, its
 rate and VC all come from the filtered D_local, as an ATD's thorax deflection is filtered (at
 CFC 600) before its VC [L: SAE J211-1 recommended channel classes, thorax deflection CFC 600;
 SAE J1727 (2015) calculation guideline, VC from the CFC 600 deflection]. Measured on the
@@ -46,7 +46,7 @@ def compression_history(histories: Histories, filter_cfc: float | None = None) -
         return d
     # imported here: solver.validation's package import pulls in its readers and comparison
     # (about 230 modules) for every run, and only a spec asking for a filter needs it
-    from ..validation.filters import cfc_filter
+    from ..signal.filters import cfc_filter
 
     return cfc_filter(d, histories.dt_s, float(filter_cfc))
 

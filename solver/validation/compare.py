@@ -19,12 +19,12 @@ import numpy as np
 
 from ..outputs.json_safe import json_clean
 from ..result import Histories
+from ..signal.filters import cfc_filter, check_cfc
+from ..signal.resample import Grid, common_grid, estimate_sigma, on_grid, trigger_offset, valid_span
 from .channelset import Channel, ChannelSet
 from .errors import ComparisonError
-from .filters import cfc_filter, check_cfc
 from .localize import localize
 from .metrics import curve_metrics
-from .resample import Grid, common_grid, estimate_sigma, on_grid, trigger_offset, valid_span
 
 STAGE_WINDOWS_US: dict[str, tuple[float, float | None]] = {
     "I": (0.0, 8.0),

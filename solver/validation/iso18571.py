@@ -29,6 +29,8 @@ import math
 import numba
 import numpy as np
 
+from ..signal.correlation import pearson
+
 GRADES = ((0.94, "excellent"), (0.80, "good"), (0.58, "fair"))
 
 
@@ -41,60 +43,22 @@ def grade(r: float) -> str:
 
 
 @numba.njit(cache=True, nogil=True)
-def _pearson(x, y, ox, oy, n):
-    """Pearson correlation of x[ox:ox+n] and y[oy:oy+n] (two-pass; NaN for a constant part)."""
-    mx = 0.0
-    my = 0.0
-    for k in range(n):
-        mx += x[ox + k]
-        my += y[oy + k]
-    mx /= n
-    my /= n
-    sxy = 0.0
-    sxx = 0.0
-    syy = 0.0
-    for k in range(n):
-        dx = x[ox + k] - mx
-        dy = y[oy + k] - my
-        sxy += dx * dy
-        sxx += dx * dx
-        syy += dy * dy
-    if sxx == 0.0 or syy == 0.0:
-        return np.nan
-    r = sxy / math.sqrt(sxx * syy)
-    return min(1.0, max(-1.0, r))
-
-
-@numba.njit(cache=True, nogil=True)
 def phase_shift(ref, cmp, window_size):
     """Signed best shift and its correlation; > 0: comparison shifted left (it lags)."""
     n = ref.size
-    best = _pearson(ref, cmp, 0, 0, n)
+    best = pearson(ref, cmp, 0, 0, n)
     shift = 0
     for idx in range(1, window_size):
         m = n - idx
-        left = _pearson(ref, cmp, 0, idx, m)  # ref[:-idx] with cmp[idx:]
+        left = pearson(ref, cmp, 0, idx, m)  # ref[:-idx] with cmp[idx:]
         if left > best:
             best = left
             shift = idx
-        right = _pearson(ref, cmp, idx, 0, m)  # ref[idx:] with cmp[:-idx]
+        right = pearson(ref, cmp, idx, 0, m)  # ref[idx:] with cmp[:-idx]
         if right > best:
             best = right
             shift = -idx
     return shift, best
-
-
-@numba.njit(cache=True, nogil=True)
-def lagged_correlation(ref, cmp, max_lag):
-    """Pearson correlation of the overlaps for lags -max_lag..max_lag (> 0: comparison late)."""
-    n = ref.size
-    out = np.empty(2 * max_lag + 1)
-    for k in range(-max_lag, max_lag + 1):
-        if k >= 0:
-            out[k + max_lag] = _pearson(ref, cmp, 0, k, n - k)
-        else:
-            out[k + max_lag] = _pearson(ref, cmp, -k, 0, n + k)
-    return out
 
 
 @numba.njit(cache=True, nogil=True)

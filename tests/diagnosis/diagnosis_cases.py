@@ -2,7 +2,7 @@
 
 The diagnosis runs on the paper's thorax case at mesh_scale 1; the synthetic tests are the
 same case plus a hidden effect at mesh_scale 0.5, with noise and sensor bandwidth
-(``solver.validation.diagnosis_synthetic``). Every solve is cached for the test session by the
+(``solver.validation.diagnosis.synthetic``). Every solve is cached for the test session by the
 spec's hash, so the fine truths (the expensive part) and the diagnosis's shared screening
 solves run once.
 """

@@ -1,17 +1,16 @@
 """The hidden-effect protocol (VALIDATION.md 6) on the paper's thorax case.
 
 For every effect of the catalog but ``compaction`` (it needs earlier hits: with a single shot
-its signal is exactly zero, so it is tested on a shot sequence with issue 7): synthetic
-measurements of the case plus the effect at a strength the diagnosis is not told, solved at
-mesh_scale 0.5 while the diagnosis runs at 1.0, with noise and CFC bandwidth on bfd,
+its signal is exactly zero, so test_diagnosis_sequence.py tests it on a shot sequence):
+synthetic measurements of the case plus the effect at a strength the diagnosis is not told,
+solved at mesh_scale 0.5 while the diagnosis runs at 1.0, with noise and CFC bandwidth on bfd,
 right_lung.pressure, heart.pressure and sternum.accel (``diagnosis_synthetic``). The diagnosis
-from the baseline must rank the hidden effect first (or in a reported tie), its intervals
-must hold the hidden parameters (or, where the report says they are not separately
-identifiable, the identifiable combination must hold the hidden one), and with the effect
-added each channel's NRMSE must be within 1.5 x its noise floor plus the mesh difference
-(measured here: the run at 1.0 against 0.5, see ``tolerance_pct``).
-Null case: noise only, nothing recommended. Out-of-catalog case: a ringing on BFD no effect
-makes comes back unexplained. Seeds are fixed.
+from the baseline must rank the hidden effect first (or in a reported tie), its intervals must
+hold the hidden parameters (or, where the report says they are not separately identifiable, the
+identifiable combination must hold the hidden one), and with the effect added each channel's
+NRMSE must be within 1.5 x its noise floor plus the mesh difference (measured here: the run at
+1.0 against 0.5, see ``tolerance_pct``). Null case: noise only, nothing recommended.
+Out-of-catalog case: a ringing on BFD no effect makes comes back unexplained. Seeds are fixed.
 """
 
 from __future__ import annotations
@@ -29,9 +28,9 @@ from diagnosis_cases import (
 )
 
 from solver.effects import BUILTIN_EFFECTS, catalog
-from solver.validation.diagnose import diagnose
-from solver.validation.diagnosis_fit import to_u
-from solver.validation.diagnosis_synthetic import synthetic_measurement
+from solver.validation.diagnosis.diagnose import diagnose
+from solver.validation.diagnosis.fit import to_u
+from solver.validation.diagnosis.synthetic import synthetic_measurement
 
 pytestmark = pytest.mark.slow
 FIGURES: dict[str, dict] = {}

@@ -17,8 +17,8 @@ from diagnosis_cases import TRUTH_MESH, paper_spec, solve
 from solver import simulate
 from solver.effect_declarations import plugins
 from solver.effects import catalog
-from solver.validation.diagnose import diagnose
-from solver.validation.diagnosis_synthetic import synthetic_measurement
+from solver.validation.diagnosis.diagnose import diagnose
+from solver.validation.diagnosis.synthetic import synthetic_measurement
 
 PLUGIN = Path(__file__).resolve().parents[2] / "examples" / "babt_example_plugin"
 pytestmark = pytest.mark.slow

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from solver.effects import catalog
-from solver.validation.diagnosis_fit import (
+from solver.validation.diagnosis.fit import (
     FD_STEP,
     REGION_MULTIPLES,
     Z_INTERVAL,
@@ -26,9 +26,9 @@ from solver.validation.diagnosis_fit import (
     to_params,
     uncertainty,
 )
-from solver.validation.diagnosis_likelihood import ChannelErrorModel
-from solver.validation.diagnosis_rounds import fit_round, region_round
-from solver.validation.diagnosis_state import DiagnosisState, effect_key
+from solver.validation.diagnosis.likelihood import ChannelErrorModel
+from solver.validation.diagnosis.rounds import fit_round, region_round
+from solver.validation.diagnosis.state import DiagnosisState, effect_key
 
 # a correlated two-parameter linear model: w(u) = J (u - u_star), chi2 = |w|^2 + CHI2_MIN
 JAC = np.array([[40.0, 10.0], [5.0, 25.0], [12.0, -6.0]])
@@ -167,7 +167,7 @@ def test_a_rejected_trials_better_neighbour_becomes_the_centre(monkeypatch):
     state = _one_channel_state({key(centre): 2.0, key(trial): 3.0, key(trial + FD_STEP): 1.0})
     requested: list[str] = []
     monkeypatch.setattr(
-        "solver.validation.diagnosis_rounds._request", lambda s, k: requested.append(k)
+        "solver.validation.diagnosis.rounds._request", lambda s, k: requested.append(k)
     )
     fit = FitState(name=effect.name, center=centre, center_key=key(centre), chi2=4.0,
                    jac=np.array([[10.0]]), w=np.array([2.0]), trial=trial, predicted=0.5,
@@ -204,7 +204,7 @@ def test_a_failed_region_probe_is_outside_the_region(monkeypatch):
     state = _one_channel_state({key(u0): float(np.sqrt(CHI2_MIN)), **curves})
     why = "inverted_element: tissue element 1 (muscle) failed at 9 us"
     state.failed = {far_plus["key"]: why}
-    monkeypatch.setattr("solver.validation.diagnosis_rounds.request_mesh_checks", lambda s: None)
+    monkeypatch.setattr("solver.validation.diagnosis.rounds.request_mesh_checks", lambda s: None)
     fit = FitState(name=effect.name, center=u0, center_key=key(u0), chi2=CHI2_MIN, jac=jac,
                    w=np.array([np.sqrt(CHI2_MIN)]), rounds=3, jac_fresh=True)  # fmt: skip
     fit.region = {"center": u0.tolist(), "chi2_center": CHI2_MIN, "vt": [[1.0]], "probes": probes}
@@ -220,8 +220,8 @@ def test_a_failed_region_probe_is_outside_the_region(monkeypatch):
 
 def _two_mesh_state(effect, center, w_coarse, w_fine) -> DiagnosisState:
     """A fit at ``center`` with linear whitened residuals on both meshes (test = 0)."""
-    from solver.validation.diagnosis_rounds import fine_key
-    from solver.validation.diagnosis_state import BASELINE, BASELINE_FINE
+    from solver.validation.diagnosis.curves import fine_key
+    from solver.validation.diagnosis.state import BASELINE, BASELINE_FINE
 
     key = effect_key(effect.name, to_params(effect, center))
     off = off_u(effect)
@@ -244,8 +244,8 @@ def test_mesh_shift_is_the_difference_of_gauss_newton_steps_on_the_two_meshes(ef
     (J_f three times flatter than J_c, as measured on curvature_mismatch); with two, Broyden's
     update recovers a J_f that differs from J_c along the secant only. Either way the coarse
     step is 0 and the fine one b - a, so the shift is SHIFT_INFLATION (b - a)."""
-    from solver.validation.diagnosis_likelihood import SHIFT_INFLATION
-    from solver.validation.diagnosis_mesh_bias import fine_gauss_newton_shift
+    from solver.validation.diagnosis.likelihood import SHIFT_INFLATION
+    from solver.validation.diagnosis.mesh_bias import fine_gauss_newton_shift
 
     effect = catalog()[effect_name]
     k = len(effect.params)
@@ -268,8 +268,8 @@ def test_a_fit_at_a_bound_is_pinned_only_when_its_interval_leaves_the_far_end():
     """edge_support (off: stiffness 0 at the lower bound, damping 0.1): a damping ratio fitted
     at its upper bound is pinned when its interval stays away from 0, and not when the
     interval reaches 0 (the data leave it free); an unidentifiable pair is never pinned."""
-    from solver.validation.diagnosis_fit import to_u
-    from solver.validation.diagnosis_report import _pinned
+    from solver.validation.diagnosis.fit import to_u
+    from solver.validation.diagnosis.report import _pinned
 
     effect = catalog()["edge_support"]
     (s_lo, s_hi), (d_lo, d_hi) = ((p.min, p.max) for p in effect.params)

@@ -59,15 +59,15 @@ from solver import simulate
 from solver.effects import BUILTIN_EFFECTS, catalog
 from solver.result import Histories
 from solver.spec import parse_spec, spec_sha256, with_effects
-from solver.validation.diagnose import (
+from solver.validation.diagnosis.diagnose import (
     DiagnosisState,
     advance_diagnosis,
     diagnose,
     finish_diagnosis,
     plan_diagnosis,
 )
-from solver.validation.diagnosis_fit import to_u
-from solver.validation.diagnosis_sequence import (
+from solver.validation.diagnosis.fit import to_u
+from solver.validation.diagnosis.sequence import (
     as_measurement,
     changes_model,
     merge_histories,
@@ -75,7 +75,7 @@ from solver.validation.diagnosis_sequence import (
     split_histories,
     transformed,
 )
-from solver.validation.diagnosis_synthetic import synthetic_sequence_measurement
+from solver.validation.diagnosis.synthetic import synthetic_sequence_measurement
 from solver.validation.errors import ComparisonError
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"

@@ -10,23 +10,23 @@ from scipy import linalg
 
 from solver import simulate
 from solver.effects import catalog
+from solver.signal.filters import cfc_filter
 from solver.spec import parse_spec, with_effects
-from solver.validation.diagnose import (
+from solver.validation.diagnosis.diagnose import (
     DiagnosisState,
     advance_diagnosis,
     diagnose,
     finish_diagnosis,
     plan_diagnosis,
 )
-from solver.validation.diagnosis_fit import parabola_min, probe_u, step_bounds, to_params
-from solver.validation.diagnosis_likelihood import (
+from solver.validation.diagnosis.fit import parabola_min, probe_u, step_bounds, to_params
+from solver.validation.diagnosis.likelihood import (
     FLOOR_FRACTION,
     cfc_noise_autocorrelation,
     channel_error_model,
     decimation_step,
 )
-from solver.validation.diagnosis_synthetic import synthetic_measurement
-from solver.validation.filters import cfc_filter
+from solver.validation.diagnosis.synthetic import synthetic_measurement
 
 FAST = {"t_end_us": 400.0, "output_interval_us": 1.0, "mesh_scale": 2.0}
 

@@ -175,7 +175,7 @@ def test_a_diagnosis_child_whose_model_blew_up_is_a_bad_point_not_a_failure() ->
     otherwise (cancelled, failed after its retries) stops the diagnosis, as before."""
     mod = diagnosis.module()
     if mod is None:
-        pytest.skip("this build has no solver.validation.diagnose")
+        pytest.skip("this build has no solver.validation.diagnosis.diagnose")
     blown = {
         "status": "failed",
         "error": {"type": "solver_error", "reason": "inverted_element",

@@ -172,7 +172,7 @@ def test_diagnosis_fans_out_as_child_jobs(
     from service.comparisons import diagnosis
 
     if diagnosis.module() is None:
-        pytest.skip("this build has no solver.validation.diagnose")
+        pytest.skip("this build has no solver.validation.diagnosis.diagnose")
     key = tenant[1]
     r = client.post("/v1/jobs", json=SHORT, headers=auth(key))
     start_workers(1)

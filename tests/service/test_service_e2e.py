@@ -131,7 +131,7 @@ def test_paper_b1_over_http(server: Server) -> None:
     assert result["provenance"]["spec_sha256"] == job["spec_sha256"]
 
     csv = server.http.get(f"{location}/histories", params={"format": "csv"}).text
-    from solver.validation.io_csv import read_measurement_csv
+    from solver.validation.io.io_csv import read_measurement_csv
 
     parsed = read_measurement_csv(io.StringIO(csv))
     assert "bfd" in parsed and "right_lung.pressure" in parsed  # FORMATS.md round trip

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from solver.validation.filters import (
+from solver.signal.filters import (
     cfc_coefficients,
     cfc_filter,
     j211_coefficients,

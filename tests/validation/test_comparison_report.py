@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 from solver.result import Histories
+from solver.signal.filters import cfc_filter
+from solver.signal.resample import estimate_sigma, trigger_offset
 from solver.validation import (
     ChannelSet,
     ComparisonError,
@@ -18,9 +20,7 @@ from solver.validation import (
     read_measurement_csv,
     write_histories_csv,
 )
-from solver.validation.filters import cfc_filter
 from solver.validation.plots import plot_channel, plot_error_history
-from solver.validation.resample import estimate_sigma, trigger_offset
 
 DT = 0.1e-6
 T_END = 200e-6

@@ -16,7 +16,7 @@ from solver.validation import (
     read_measurement_csv,
     write_histories_csv,
 )
-from solver.validation.units import STANDARD_GRAVITY_M_S2
+from solver.validation.io.units import STANDARD_GRAVITY_M_S2
 
 GOOD = """# shot 3, lab X
 # cfc bfd 1000
@@ -103,7 +103,7 @@ def test_channel_limit():
 
 
 def test_size_limit(monkeypatch):
-    import solver.validation.inputs as inputs
+    import solver.validation.io.inputs as inputs
 
     monkeypatch.setattr(inputs, "MAX_UPLOAD_BYTES", 100)
     with pytest.raises(MeasurementError, match="MiB"):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from solver.validation import MeasurementError, read_isomme, read_measurement
-from solver.validation.units import STANDARD_GRAVITY_M_S2
+from solver.validation.io.units import STANDARD_GRAVITY_M_S2
 
 
 def _channels(n=50):

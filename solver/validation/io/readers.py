@@ -11,12 +11,13 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .channelset import ChannelSet
-from .errors import MeasurementError
+from ..channelset import ChannelSet
+from ..errors import MeasurementError
 from .inputs import Source, decode_text, read_source
+from .io_binout import read_binout
 from .io_csv import read_measurement_csv
 from .io_isomme import read_isomme
-from .io_lsdyna import read_binout, read_elout, read_nodout
+from .io_lsdyna import read_elout, read_nodout
 
 FORMATS = ("csv", "iso-mme", "nodout", "elout", "binout")
 

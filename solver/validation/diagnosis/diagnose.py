@@ -3,7 +3,7 @@
 VALIDATION.md 5; the report is API.md's ``diagnosis``. Steps: screen every candidate effect
 not in the model by its probe signature, fit the leading ones by bounded least squares on
 whitened residuals, score with BIC, report ranking, tie, unexplained residual
-(``diagnosis_fit``, ``diagnosis_likelihood``, ``diagnosis_report``).
+(``fit``, ``likelihood``, ``report``).
 
 The solves are planned in rounds, so a service can fan each round out as child jobs:
 
@@ -17,7 +17,7 @@ The solves are planned in rounds, so a service can fan each round out as child j
 the GIL). ``state.to_json()`` / ``DiagnosisState.from_json`` carry a state between rounds.
 Measurement-chain candidates need no solves (their transform acts on the baseline's channels).
 A spec with ``shots[]`` is diagnosed on every shot at once: the measurement is one ChannelSet
-per shot and each solve answers with every shot's histories (``diagnosis_sequence``).
+per shot and each solve answers with every shot's histories (``sequence``).
 Solves per diagnosis: 1 + 1 (mesh check) + one probe per physical candidate that changes the
 model + (1 + k) per fit round for the leading ``max_fits`` physical candidates + for the leader
 (and a tied second) up to 6 k likelihood-ratio region probes and one solve at half the element
@@ -30,28 +30,27 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-from ..effects import catalog
-from ..errors import SolverError
-from ..result import Histories
-from ..spec import JobSpec
-from .channelset import ChannelSet
-from .compare import prepare_channel
-from .diagnosis_fit import probe_u, to_params
-from .diagnosis_likelihood import channel_error_model
-from .diagnosis_report import build_report
-from .diagnosis_rounds import (
-    fine_key,
+from ...effects import catalog
+from ...errors import SolverError
+from ...result import Histories
+from ...spec import JobSpec
+from ..channelset import ChannelSet
+from ..compare import prepare_channel
+from ..errors import ComparisonError
+from .curves import fine_key, measurement_curves, whitened_of
+from .fit import probe_u, to_params
+from .likelihood import channel_error_model
+from .report import build_report
+from .rounds import (
     fit_round,
     line_round,
-    measurement_curves,
     region_round,
     request_mesh_checks,
     screen,
     start_fits,
-    whitened_of,
 )
-from .diagnosis_sequence import as_measurement, changes_model, histories_of, sequence_channels
-from .diagnosis_state import (
+from .sequence import as_measurement, changes_model, histories_of, sequence_channels
+from .state import (
     BASELINE,
     BASELINE_FINE,
     MAX_FITS,
@@ -61,7 +60,6 @@ from .diagnosis_state import (
     _request,
     effect_key,
 )
-from .errors import ComparisonError
 
 __all__ = [
     "BASELINE",
@@ -82,7 +80,7 @@ __all__ = [
 
 def _changes_model(spec: JobSpec, name: str, params: dict[str, float]) -> bool:
     """Whether a physical effect edits anything of this set-up's built arrays, for a sequence
-    of any of its shots (no solve; ``diagnosis_sequence.changes_model``)."""
+    of any of its shots (no solve; ``sequence.changes_model``)."""
     apply = catalog()[name].apply
     assert apply is not None
     return changes_model(spec, apply, params)
@@ -101,8 +99,8 @@ def plan_diagnosis(
 
     ``candidates`` default to every catalog effect not already in the spec. ``mesh_error``
     adds one solve at half the element size, whose difference from the baseline enters the
-    error model (``diagnosis_likelihood``). For a spec with ``shots[]`` the measurement is one
-    ChannelSet per shot (``diagnosis_sequence``); ``channels`` then name a channel of every
+    error model (``likelihood``). For a spec with ``shots[]`` the measurement is one
+    ChannelSet per shot (``sequence``); ``channels`` then name a channel of every
     shot (``bfd``) or of one (``shot2.bfd``).
     """
     measurement = as_measurement(spec, measurement)
@@ -217,7 +215,7 @@ SolveFn = Callable[[JobSpec], Any]
 
 def _simulate_histories(spec: JobSpec) -> Histories | list[Histories]:
     """The histories of a solve: a single shot's, or one per shot of a sequence."""
-    from .. import simulate
+    from ...model import simulate
 
     hists = simulate(spec).histories
     return hists if spec.shots else hists[0]
@@ -237,7 +235,7 @@ def diagnose(
     """Plan, solve every round in process (``workers`` threads) and return the report.
 
     For a spec with ``shots[]``: ``measurement`` is one ChannelSet per shot and ``solve``
-    returns the Result or the list of every shot's Histories (``diagnosis_sequence``).
+    returns the Result or the list of every shot's Histories (``sequence``).
     """
     run = solve or _simulate_histories
     measurement = as_measurement(spec, measurement)

@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from ..result import Histories
-from .channelset import ChannelSet, make_channel
-from .filters import cfc_filter
+from ...result import Histories
+from ...signal.filters import cfc_filter
+from ..channelset import ChannelSet, make_channel
 
 DIAGNOSTIC_CHANNELS = ("bfd", "right_lung.pressure", "heart.pressure", "sternum.accel")
 # sensor bandwidth of each channel [A]: DIC frame rate for BFD; PVDF gauges; a 15 kHz

@@ -1,5 +1,5 @@
 """A diagnosis candidate's mesh bias: how far its fit would move on the mesh at half the element
-size (``diagnosis_report`` books it in each candidate's evidence).
+size (``report`` books it in each candidate's evidence).
 
 - ``own_mesh_delta``: the candidate's own mesh difference at its fitted point (a physical
   effect's solve at half the element size there; a measurement-chain effect's transform of the
@@ -14,10 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..effects import catalog
-from .compare import prepare_channel
-from .diagnosis_fit import off_u
-from .diagnosis_sequence import transformed
+from ...effects import catalog
+from ..compare import prepare_channel
+from .curves import fine_key, whitened_of
+from .fit import off_u
+from .likelihood import SHIFT_INFLATION
+from .sequence import transformed
+from .state import BASELINE, BASELINE_FINE
 
 
 def own_mesh_delta(state, name: str) -> dict[str, np.ndarray] | None:
@@ -26,9 +29,6 @@ def own_mesh_delta(state, name: str) -> dict[str, np.ndarray] | None:
     A physical leader had one solve at half the element size there; a measurement-chain
     effect's is its transform of the baseline's mesh pair (no solve).
     """
-    from .diagnosis_rounds import fine_key
-    from .diagnosis_state import BASELINE_FINE
-
     if name in state.fits:
         key = state.fits[name].center_key
         if fine_key(key) in state.curves:
@@ -61,13 +61,8 @@ def fine_gauss_newton_shift(state, name: str) -> np.ndarray | None:
     ``SHIFT_INFLATION``]. Each mesh's J is the fit's Jacobian updated to that mesh's secant from
     off to u (``secant_jacobian``: the baseline and its finer run, the fitted point and its
     finer run, all solved already). The mesh difference projected on the fit's own Jacobian
-    (``whitened_mesh_shift``) can understate this: on curvature_mismatch it gave 0.01-0.04 of the
-    range where these steps differ by 0.11 (the finer mesh's response at the fitted point has
-    another shape, cos 0.76 to the coarse one's). None without those solves or at off."""
-    from .diagnosis_likelihood import SHIFT_INFLATION
-    from .diagnosis_rounds import fine_key, whitened_of
-    from .diagnosis_state import BASELINE, BASELINE_FINE
-
+    (``whitened_mesh_shift``) can understate this when the finer mesh's response at the fitted
+    point has another shape than the coarse one's. None without those solves or at off."""
     fit = state.fits.get(name)
     if fit is None or fit.center is None or fit.center_key is None or fit.jac is None:
         return None
@@ -89,8 +84,6 @@ def whitened_mesh_shift(state, name: str) -> tuple[np.ndarray | None, str]:
     """The mesh difference a candidate's fit is checked against, whitened and scaled by
     ``SHIFT_INFLATION``, and where it came from: the effect's own at its fitted point
     (``own_mesh_delta``), else the baseline's; None without a mesh check."""
-    from .diagnosis_likelihood import SHIFT_INFLATION
-
     own = own_mesh_delta(state, name)
     if own is not None:
         deltas, source = own, "the effect's own mesh difference at its fitted point"

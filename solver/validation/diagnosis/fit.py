@@ -7,7 +7,7 @@ Parameters are handled in normalised form ``u = (theta - min)/(max - min)`` in [
   time constant) stay. If no parameter is at a bound the first moves a quarter of its range
   toward its farther bound. A derivative at off would miss effects that start at zero (a gap).
 - Screen: the probe's signature ``s = y(probe) - y(off)`` against the baseline residual, after
-  whitening (``diagnosis_likelihood``); the best step along it, ``a = -<w, s_w>/|s_w|^2``
+  whitening (``likelihood``); the best step along it, ``a = -<w, s_w>/|s_w|^2``
   clipped to [0, 1/PROBE_FRACTION] (from off to the far end of the range), gives the screen's
   chi2 reduction and the fit's starting point ``u0 = off + a (probe - off)``.
 - Line search: the leading candidates are solved along the probe's line at half and all of
@@ -24,7 +24,7 @@ Parameters are handled in normalised form ``u = (theta - min)/(max - min)`` in [
   step; above 0.75 at the box's edge: doubled) [L: Nocedal & Wright, Numerical Optimization
   (2006) ch. 4 and 10]. The best of the trial and its neighbours becomes the centre; a fit
   about to stop whose Jacobian was taken at a neighbour, not at its centre, first takes it
-  there (one round of k solves) and goes on with a fresh radius (``diagnosis_rounds._stop``:
+  there (one round of k solves) and goes on with a fresh radius (``rounds._stop``:
   on a chi2 that is far from quadratic a stale secant stops a fit short of its minimum).
   Candidates far behind the leader stop early (``PRUNE_BIC``). The
   Jacobian at the accepted point gives the covariance ``s^2 (J^T J)^-1`` with
@@ -258,7 +258,7 @@ def uncertainty(
     (1988) 87]. ``region``: the measured likelihood-ratio region (``region_probes`` solved:
     its ``center``, ``vt`` and ``probes`` with their chi2); its bounding box, plus the same
     systematic shift, widens the intervals and the identifiable combination's. ``shift_u``:
-    a second estimate of the systematic shift (``diagnosis_mesh_bias.fine_gauss_newton_shift``);
+    a second estimate of the systematic shift (``mesh_bias.fine_gauss_newton_shift``);
     the larger of the two is taken, per parameter and for the combination.
     """
     lo, hi = _span(effect)

@@ -1,5 +1,5 @@
 """The rounds of a diagnosis: screen, line search, fit rounds, the leaders' likelihood-ratio
-region, mesh checks (``diagnosis_fit``).
+region, mesh checks (``fit``).
 
 Each function reads the solved curves in the state and adds the next round's requests.
 """
@@ -10,11 +10,10 @@ import json
 
 import numpy as np
 
-from ..effects import Effect, catalog
-from ..result import Histories
-from .channelset import ChannelSet
-from .compare import prepare_channel
-from .diagnosis_fit import (
+from ...effects import Effect, catalog
+from ..channelset import ChannelSet
+from .curves import fine_key, fit_measurement_effect, measurement_curves, whitened_of
+from .fit import (
     LINE_FRACTIONS,
     MAX_TRIAL_ROUNDS,
     MIN_STEP,
@@ -37,28 +36,10 @@ from .diagnosis_fit import (
     update_radius,
     variance_scale,
 )
-from .diagnosis_likelihood import BIC_TIE
-from .diagnosis_sequence import transformed
-from .diagnosis_state import BASELINE, MAX_FITS, DiagnosisState, _request, effect_key
+from .likelihood import BIC_TIE
+from .state import BASELINE, MAX_FITS, DiagnosisState, _request, effect_key
 
 LINE_CANDIDATES = 5  # physical candidates searched along their line (best by the screen) [A]
-
-
-def whitened_of(state: DiagnosisState, curves: dict[str, np.ndarray]) -> np.ndarray:
-    assert state._errors is not None and state._test is not None
-    return np.concatenate(
-        [state._errors[c].whiten(curves[c] - state._test[c]) for c in state.channels]
-    )
-
-
-def measurement_curves(
-    state: DiagnosisState, effect: Effect, params: dict[str, float], measurement: ChannelSet
-) -> tuple[dict[str, np.ndarray], Histories]:
-    """A measurement-chain effect on the baseline's channels (no solve; a sequence's shot by
-    shot)."""
-    assert effect.transform is not None
-    hist = transformed(state.full[BASELINE], effect.transform, params, state.shots)
-    return {c: prepare_channel(hist, measurement[c]).model for c in state.channels}, hist
 
 
 def screen(state: DiagnosisState, measurement: ChannelSet) -> None:
@@ -94,8 +75,6 @@ def screen(state: DiagnosisState, measurement: ChannelSet) -> None:
 
 
 def start_fits(state: DiagnosisState, measurement: ChannelSet) -> None:
-    from .diagnosis_report import fit_measurement_effect
-
     known = catalog()
     physical = [
         n
@@ -128,7 +107,7 @@ def _line_fractions(state: DiagnosisState, name: str) -> tuple[float, ...]:
 
 
 def line_round(state: DiagnosisState) -> None:
-    """Pick each leading candidate's start on its probe line (``diagnosis_fit``)."""
+    """Pick each leading candidate's start on its probe line (``fit``)."""
     known = catalog()
     for fit in state.fits.values():
         effect = known[fit.name]
@@ -299,10 +278,6 @@ def fit_round(state: DiagnosisState) -> None:
         request_region(state)
 
 
-def fine_key(key: str) -> str:
-    return f"{key}@mesh/2"
-
-
 def _leaders(state: DiagnosisState) -> list[str]:
     """The best fitted physical candidate and those within the tie margin of it (at most 2)."""
     known = catalog()
@@ -322,7 +297,7 @@ def _leaders(state: DiagnosisState) -> list[str]:
 def request_mesh_checks(state: DiagnosisState) -> None:
     """One solve at half the element size at each leader's fitted point (its own mesh error,
     and with the baseline's pair the finer mesh's secant for the parameters' mesh shift:
-    ``diagnosis_mesh_bias.fine_gauss_newton_shift``)."""
+    ``mesh_bias.fine_gauss_newton_shift``)."""
     if not state.mesh_error or state.stage == "mesh_check":
         return
     state.stage = "mesh_check"
@@ -333,14 +308,14 @@ def request_mesh_checks(state: DiagnosisState) -> None:
 
 
 def _s2(state: DiagnosisState, fit: FitState) -> float:
-    """The covariance scale ``diagnosis_fit.uncertainty`` will take for this fit."""
+    """The covariance scale ``fit.uncertainty`` will take for this fit."""
     assert state._errors is not None
     n_total = sum(e.n for e in state._errors.values())
     return variance_scale(fit.chi2, n_total, len(catalog()[fit.name].params))
 
 
 def request_region(state: DiagnosisState) -> None:
-    """Solve the leaders' likelihood-ratio region probes (``diagnosis_fit.region_probes``);
+    """Solve the leaders' likelihood-ratio region probes (``fit.region_probes``);
     with none left to solve, read them at once and go on to the mesh checks."""
     if state.stage == "region":
         return

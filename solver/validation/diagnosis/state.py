@@ -5,7 +5,7 @@ effect), either with ``@mesh/2`` for the same at half the element size. ``to_jso
 ``from_json`` carry a state between rounds (for a service that runs each round's solves as
 child jobs); the measurement is not part of it and is passed again to every round. For a
 shot sequence every stored curve and history holds all shots' channels as ``shot<k>.<name>``
-(``diagnosis_sequence``). A solve that failed (a ``SolverError``: the model blew up at that
+(``sequence``). A solve that failed (a ``SolverError``: the model blew up at that
 point) is answered with ``SolveFailed``; its key and reason go into ``failed`` and the rounds
 treat the point as a bad one (a rejected trial, a point outside the region, no mesh check),
 except the baseline and its finer run, without which there is nothing to diagnose.
@@ -20,11 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from ..result import Histories
-from ..spec import JobSpec, expand, parse_spec, with_effects
-from .channelset import ChannelSet
-from .diagnosis_fit import FitState
-from .diagnosis_likelihood import ChannelErrorModel
+from ...result import Histories
+from ...spec import JobSpec, expand, parse_spec, with_effects
+from ..channelset import ChannelSet
+from .fit import FitState
+from .likelihood import ChannelErrorModel
 
 BASELINE = "baseline"
 BASELINE_FINE = "baseline@mesh/2"
@@ -74,7 +74,7 @@ class DiagnosisState:
 
     @property
     def shots(self) -> int | None:
-        """The number of shots of a sequence spec (``diagnosis_sequence``); None for one shot."""
+        """The number of shots of a sequence spec (``sequence``); None for one shot."""
         shots = self.spec.get("shots")
         return len(shots) if shots else None
 
@@ -96,7 +96,7 @@ def _spec_for(state: DiagnosisState, key: str) -> JobSpec:
     if key.endswith("@mesh/2"):
         data = copy.deepcopy(state.spec)
         solver = data.setdefault("solver", {})
-        solver["mesh_scale"] = 0.5 * expand(base)["solver"]["mesh_scale"]
+        solver["mesh_scale"] = 0.5 * expand(base).solver.mesh_scale
         base = parse_spec(data)
         key = key[: -len("@mesh/2")]
     if key == BASELINE:

@@ -1,4 +1,4 @@
-"""LS-DYNA time histories: ASCII ``nodout`` and ``elout`` blocks, and ``binout`` via lasso-python.
+"""LS-DYNA time histories: ASCII ``nodout`` and ``elout`` blocks (``binout``: ``io_binout``).
 
 A run of another code can be compared like a test. LS-DYNA numbers carry no unit: the mapping's
 ``"units"`` option (or the ``units`` argument) names the consistent unit system of the run
@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from .channelset import ChannelSet, make_channel
-from .errors import MeasurementError
+from ..channelset import ChannelSet, make_channel
+from ..errors import MeasurementError
 from .inputs import (
     Source,
     Target,
@@ -280,14 +280,10 @@ def read_elout(
     )
 
 
-# binout (LSDA) goes through lasso-python; its reader lives next door to keep files short
-from .io_binout import read_binout  # noqa: E402
-
 __all__ = [
     "UNIT_SYSTEMS",
     "parse_elout",
     "parse_nodout",
-    "read_binout",
     "read_elout",
     "read_nodout",
 ]

@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from ..result import Histories, Result
-from ..spec import JobSpec, expand
-from .channelset import ChannelSet
-from .errors import ComparisonError
+from ...result import Histories, Result
+from ...spec import JobSpec, expand
+from ..channelset import ChannelSet
+from ..errors import ComparisonError
 
 SHOT_CHANNEL = "shot{k}.{name}"
 
@@ -187,23 +187,16 @@ def changes_model(
     points recorded (``solver.sequence.prepare_shot``; the earlier shots' dents and damage are
     not solved for, they are the same with and without the effect here).
     """
-    from ..model import build_shot
-    from ..sequence import new_memory, prepare_shot
+    from ...model import build_shot
+    from ...sequence import new_memory, prepare_shot
 
     expanded = expand(spec)
-    shots = expanded.get("shots") or [
-        {
-            "velocity_m_s": expanded["projectile"]["velocity_m_s"],
-            "obliquity_deg": expanded["projectile"]["obliquity_deg"],
-            "offset_x_mm": 0.0,
-            "offset_y_mm": 0.0,
-        }
-    ]
+    shots = expanded.shot_list()
     memory = new_memory(expanded)
     for shot in shots:
-        centre = (shot["offset_x_mm"] * 1e-3, shot["offset_y_mm"] * 1e-3)
+        centre = (shot.offset_x_mm * 1e-3, shot.offset_y_mm * 1e-3)
         a = build_shot(expanded, shot, centre)
-        if expanded.get("shots"):
+        if expanded.shots:
             prepare_shot(a, memory, centre, expanded)
         b = copy.deepcopy(a)
         apply(b, params)

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from .channelset import ChannelSet
-from .errors import MeasurementError
+from ..channelset import ChannelSet
+from ..errors import MeasurementError
 from .inputs import Source, check_limits, parse_mapping, read_source
 from .io_lsdyna import _BINOUT_NODOUT, _STRESS, _keyed_targets, _to_channelset
 

@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from ..channels import CHANNEL_UNITS
-from .channelset import MAX_SAMPLES, MAX_UPLOAD_BYTES, ChannelSet, make_channel
-from .errors import MeasurementError
+from ...channels import CHANNEL_UNITS
+from ..channelset import MAX_SAMPLES, MAX_UPLOAD_BYTES, ChannelSet, make_channel
+from ..errors import MeasurementError
 from .inputs import (
     Source,
     Target,

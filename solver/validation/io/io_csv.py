@@ -19,9 +19,9 @@ from typing import IO
 
 import numpy as np
 
-from ..result import Histories
-from .channelset import MAX_SAMPLES, ChannelSet, make_channel
-from .errors import MeasurementError
+from ...result import Histories
+from ..channelset import MAX_SAMPLES, ChannelSet, make_channel
+from ..errors import MeasurementError
 from .inputs import (
     Source,
     check_channel_name,

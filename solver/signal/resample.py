@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .iso18571 import lagged_correlation
+from .correlation import lagged_correlation
 
 MAX_GRID_SAMPLES = 20_000
 

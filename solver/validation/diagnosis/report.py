@@ -1,7 +1,7 @@
 """The diagnosis report (API.md ``diagnosis``): ranking, evidence, tie, unexplained residual.
 
 - ``delta_bic`` = BIC(model + effect, fitted) - BIC(model), on whitened residuals
-  (``diagnosis_likelihood``); negative is better. The ranking: plausible fits by delta_bic,
+  (``likelihood``); negative is better. The ranking: plausible fits by delta_bic,
   then fits pinned at a bound, then candidates only screened. ``significant``: the first is
   below ``-BIC_SIGNIFICANT``. A ``tie``: every significant plausible candidate within
   ``BIC_TIE`` of the first.
@@ -12,7 +12,7 @@
   pinned within 1 % of a bound of its range while its interval stays away from the range's
   other end (a fit at a bound asks for more than the range; ``_pinned``).
 - ``failed_solves``: the solves whose model blew up (``SolverError``), with the reason; each was
-  taken as a bad point of its fit (``diagnosis_state``).
+  taken as a bad point of its fit (``state``).
 - ``separate_with``: the model channel, not measured, on which the tied effects' fitted runs
   differ most (RMS difference over the baseline's range there).
 - ``unexplained`` [A]: the channels whose whitened residual after the recommended model (the
@@ -28,42 +28,20 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
 
-from ..effects import catalog
-from ..outputs.json_safe import json_clean
-from ..result import Histories
-from .compare import STAGE_WINDOWS_US, prepare_channel
-from .diagnosis_fit import FitState, off_u, to_params, to_u, uncertainty
-from .diagnosis_likelihood import BIC_SIGNIFICANT, BIC_TIE
-from .diagnosis_mesh_bias import fine_gauss_newton_shift, own_mesh_delta, whitened_mesh_shift
-from .localize import localize
-from .metrics import nrmse_pct
+from ...effects import catalog
+from ...outputs.json_safe import json_clean
+from ...result import Histories
+from ..compare import STAGE_WINDOWS_US, prepare_channel
+from ..localize import localize
+from ..metrics import nrmse_pct
+from .curves import whitened_of
+from .fit import FitState, off_u, to_params, to_u, uncertainty
+from .likelihood import BIC_SIGNIFICANT, BIC_TIE, channel_error_model
+from .mesh_bias import fine_gauss_newton_shift, own_mesh_delta, whitened_mesh_shift
 
 UNEXPLAINED_CHI2 = 2.0
 PIN_FRACTION = 0.01
-
-
-def fit_measurement_effect(state, effect, measurement) -> dict[str, Any]:
-    """Bounded least squares of a measurement-chain effect on the baseline's channels."""
-    from .diagnosis_rounds import measurement_curves, whitened_of
-
-    def fun(u):
-        curves, _ = measurement_curves(state, effect, to_params(effect, u), measurement)
-        return whitened_of(state, curves)
-
-    u0 = np.clip(to_u(effect, state.screen[effect.name]["start"]), 0.0, 1.0)
-    sol = least_squares(fun, u0, bounds=(0.0, 1.0), method="trf", diff_step=1e-3, max_nfev=60)
-    params = to_params(effect, sol.x)
-    curves, hist = measurement_curves(state, effect, params, measurement)
-    return {
-        "params": params,
-        "u": np.asarray(sol.x),
-        "jac": np.asarray(sol.jac),
-        "chi2": float(2.0 * sol.cost),
-        "curves": curves,
-        "hist": hist,
-    }
 
 
 def _windows(state, curves_before, curves_after, t_us) -> list[dict[str, Any]]:
@@ -199,8 +177,6 @@ def _signature(state, measurement, curves, deltas=None) -> dict[str, Any]:
     the error model of this check (the fitted parameter itself carries the mesh's bias, so
     the baseline's mesh error still describes what remains).
     """
-    from .diagnosis_likelihood import channel_error_model
-
     out = {}
     for c in state.channels:
         p = prepare_channel(state.full["baseline"], measurement[c])
@@ -274,8 +250,6 @@ def build_report(state, measurement) -> dict[str, Any]:
     t_us = {c: prepare_channel(state.full["baseline"], measurement[c]).grid.t_s * 1e6
             for c in state.channels}  # fmt: skip
     n_total = int(sum(state._errors[c].n for c in state.channels))
-    from .diagnosis_rounds import whitened_of
-
     w_base = whitened_of(state, state.curves["baseline"])
     chi2_base = float(w_base @ w_base)
     ranking: list[dict[str, Any]] = []

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
-from ..channels import unit_of
-from .channelset import MAX_CHANNELS, MAX_REPEATS, MAX_UPLOAD_BYTES
-from .errors import MeasurementError
+from ...channels import unit_of
+from ..channelset import MAX_CHANNELS, MAX_REPEATS, MAX_UPLOAD_BYTES
+from ..errors import MeasurementError
 
 Source = str | os.PathLike | bytes | bytearray | IO[bytes] | IO[str]
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")

@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg, signal
 
-from .filters import cfc_coefficients, minus_3db_frequency_hz
+from ...signal.filters import cfc_coefficients, minus_3db_frequency_hz
 
 FLOOR_FRACTION = 1.0e-2
 ENVELOPE_FRACTION = 1.0 / 16.0
