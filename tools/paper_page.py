@@ -1,19 +1,26 @@
 """Write docs/PAPER.md and its plots: the model against the paper for its three set-ups.
 
-Rerun from the repository root after a recalibration: ``.venv/bin/python tools/paper_page.py``.
-Runs the three shipped specs (``solver/data/paper_specs``), compares them with
-``solver/data/paper_targets.json`` (``compare_with_paper``: the table of ``babt paper``) and
-draws, with matplotlib, the BFD histories of the three set-ups, the right-lung pressure on the
-thorax (with the paper's bulk-viscosity variant, Model 2: Q1 0.1, Q2 0) and the sternal
-acceleration. Paper times on its FE clock are shown on ours (contact at t = 0: FE time - 8 us).
+Run from the repository root after a recalibration: ``.venv/bin/python tools/paper_page.py``
+(about a minute: it solves the three shipped specs and the thorax's bulk-viscosity variant).
+Every line of the page comes from data: the shipped specs (``solver/data/paper_specs``) and
+their results against ``solver/data/paper_targets.json`` (``compare_with_paper``: the table of
+``babt paper``); the set-ups and readings noted in the targets; the ``calibrated`` records of
+the presets (``solver/presets``) and the compaction defaults
+(``solver/data/compaction_defaults.json``); and ``docs/calibration_reach.json``
+(``tools/calibrate.py reach``). The plots (matplotlib) are the BFD histories of the three
+set-ups, the right-lung pressure on the thorax with the paper's Model 2 (Q1 0.1, Q2 0) and the
+sternal acceleration. Paper times on its FE clock are shown on ours (contact at t = 0: FE
+time - 8 us).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -25,134 +32,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from solver import parse_spec, simulate  # noqa: E402
+from solver import presets as _presets  # noqa: E402
 from solver.outputs.paper_compare import compare_with_paper, load_paper_targets  # noqa: E402
 from solver.paper import SETUPS, _fmt  # noqa: E402
 
 DOCS = ROOT / "docs"
 IMG = DOCS / "img"
-
-NOTES = """\
-## Calibration status (issue 4)
-
-- The armour stage is written (2026-12-18): `tools/calibrate.py armour --maxiter 25 --write`
-  (scipy differential evolution, seed 1, the 12 armour parameters on the unit cube of their
-  preset ranges, starting from the provisional values; 25 generations, 6,656 free-standing
-  solves on both meshes, about 5 minutes on one core, then the candidates' checks). The
-  values and their records (target, range, value, result, method and the checks below) are in
-  `type53_api.json`, `sic.json` and `uhmwpe.json`; the filling and the tissues keep their
-  values, with a record of the stage that ran and why its value was not taken (the next two
-  items). The free-standing case is read over 3 ms
-  and its peak counts only when the BFD springs back (falls by 5 % within 500 us). A
-  candidate is tried when both meshes put the peak and its time inside their bands (the
-  misfit to 45 mm and 1100 us only orders them), and written when the paper's thorax
-  converges (BFD peak and maximum compression within 2 % between mesh 1 and 0.5) and the
-  shipped five-shot group runs (alone and with
-  compaction at mesh 1, three shots at mesh 0.5). Of the final population's 60 best, 40 are in
-  band on both meshes; the three best of them (44.1 mm at 1035 us, misfit 1.20, and the next
-  two) miss the thorax's compression by +10.3, +17.1 and -15.9 %, and the fourth is written:
-  - insert alone 45.0 mm at 1176 us (mesh 0.5: 42.2 mm at 1163 us), the BFD falling by 8.8 %
-    within 500 us after the peak;
-  - thorax BFD 10.32 / 10.21 mm and compression 7.86 / 7.82 mm at mesh 1 / 0.5 (+1.1 %,
-    +0.5 %); VClocal,max 20.4 / 22.9 m/s does not converge (-11 %; docs/SOLVER.md, known
-    limits);
-  - the five-shot group: second to fifth shots 18.5-24.0 mm (the tiles' edges cut their
-    conoids to 20.5 mm), 17.4-20.6 mm with compaction;
-  - the four trends kept (ribs as muscle cut the lung's positive peak by 46.5 %, the paper
-    64 %); 2 of 11 rows in band (the provisional presets: 1);
-  - values (range): Y_p 2.41 GPa (1-2.5), c_f 0.713 (0.5-1), residual rod 0.0117 (0.01-0.3),
-    conoid 65.8 deg (60-70), crack speed 3092 m/s (2000-8000), draw-in 25.1 MPa (5-200),
-    hardening 1.20 GPa (0-2), bending factor 0.0319 (0.01-1), G12 0.211 GPa (0.19-2),
-    E1 = E2 40.9 GPa (25-55), G13 1.83 GPa (0.05-2), failure strain 3.32 % (2-4); E_m
-    1.64 GPa (0.5-5). Y_p, the residual fraction and G13 sit near a bound.
-  The fine mesh's time to peak lies on a plateau: the same values rounded to 6 digits put it
-  at 1362 us (42.1 mm), so `--write` keeps full precision. The written armour crushed the
-  muscle under the group's second shot until the dent a shot leaves was fixed the same day
-  (docs/SOLVER.md): the memory had rebuilt the still-loaded laminate at 600 us as a 5.8 mm
-  stress-free dent. compaction's default permanent set was recalibrated with it
-  (`tools/calibrate_compaction.py`: 0.0063 -> 0.0039).
-- The filling stage ran and its value is not taken (2026-12-20, `tools/calibrate.py filling
-  --write`): only runs whose body mesh stays untangled count. A log grid of 13 values over the
-  filling's range (10 kPa-10 MPa) and six bisections at the tangling threshold give G =
-  1.46 MPa, the softest untangled filling, with an indentation of 15.4 mm (the BFD on the
-  block peaks at 10.6 mm at 185 us; the surface then runs on to its deepest at 392 us)
-  against 52.7-66.1 mm. Below about 1.45 MPa the block's surface leaves the plate and runs on
-  into the block by its own inertia, and the one-point Lagrangian mesh on the axis folds into
-  bow-ties (1 to 22 elements); those runs read 17-57 mm, the tangled node's depth, and do not
-  count (the stored 0.3 MPa reads 44.2 mm that way, and the table marks it). That the softest
-  fillings read 54-57 mm suggests the paper's indentation is such a temporary cavity, which
-  needs a remapping (ALE) mesh to follow (docs/SOLVER.md). The stage's rule is the tissue
-  stage's: a value is taken only when it brings its row into the band, and 15.4 mm does not,
-  so the filling keeps 0.3 MPa and its entries (the block's and, tied to it, the thorax's
-  cavity filling: one material) carry a `calibrated` record with `"taken": false`, the value
-  found, its reading, the grid and the reason. Taken, 1.46 MPa would move the paper's thorax
-  by under 1 % in every row (VClocal,max 20.37 -> 20.39 m/s, sternum ratio 20.0 -> 20.2 %)
-  and would cost two hidden-effect diagnoses their margins (measured 2026-12-20:
-  `tissue_viscoelasticity`'s fit, the likelihood's optimum at chi2 278.7 against 300.3 at the
-  hidden point, leaves the BFD's NRMSE at 4.22 % against its bound 3.44 %; compaction's fit on
-  the sequence stops at chi2 929.5 near a permanent set of 0.002 while the hidden 0.02 reads
-  907.8, chi2 bumping by about 10 between permanent sets 0.001 apart; docs/SOLVER.md).
-- The tissue stage ran and its values are not taken (2026-12-20, `tools/calibrate.py filling
-  tissue --tissue-maxiter 10 --write`, with the stored filling and after the insert's rim and
-  the contact ledger were fixed; differential evolution, seed 1, popsize 3 over the 8 tissue
-  parameters, 264 thorax solves, about 15 minutes on one core). Its best candidate, misfit
-  486.6 against the stored 597.7, keeps the four trends (ribs as muscle cut the lung's
-  positive peak by 52.7 %) and the thorax's convergence (BFD +0.2 %, compression +0.1 %;
-  VClocal,max -23.6 %): muscle G 6.83 MPa (10 kPa-10 MPa), lung K0 2.38 MPa (0.1-5),
-  mu_max 0.765 (0.5-0.8), lung viscosity 0.683 Pa s (0.01-10), heart curve scale 0.846
-  (0.5-2), sternum ring 22.2-37.4 mm (inner 20-80, outer 30-100), outer offset 70.8 mm
-  (60-120). It moves VClocal,max 20.4 -> 12.6 m/s, the compression 7.86 -> 7.46 mm, the
-  sternum ratio 20.0 -> 49.4 % (past the band's 45.3), the heart's attenuation 98.8 -> 97.7 %
-  and the stage-III onsets to 29 / 111 / 99 us (29 / 132 / 87 stored), and brings no row into
-  its band, as the stored tissues have none. The stage takes a candidate only when it brings
-  more thorax rows into their bands than the stored tissues (a lower misfit with none in band
-  is not worth moving the reviewed values: the 2026-12-18 run's best, misfit 489 with no row
-  in band, left the compaction effect's permanent set nearly unobservable on the hidden-effect
-  sequence), so the tissues keep their values, and each of the 8 entries carries a
-  `calibrated` record with `"taken": false`, the value found, the thorax rows at both points,
-  the candidate's checks and the reason. An earlier run the same day, before the rim, lost
-  its two best candidates to failed trend runs (the insert's edge broke the ledger, 9.45 % at
-  1330 us; a lung element inverted at 1282 us, lung viscosity 0.047 Pa s) and took the third
-  (misfit 514.6, no row in band); the differential evolution's path depends on such failures,
-  so the two runs' candidates differ.
-- The provisional armour (draw-in flow stress at its 5 MPa bound) did not peak: its BFD still
-  rose at 3 ms (41.0 mm at 1600 us, 45.8 mm at 3000 us), the deformation spreading as a
-  plastic hinge at about sqrt(T / m_areal) = 37 m/s. A peak near 1.1 ms needs a faster hinge
-  (draw-in tens of MPa) and more momentum from the rod (the momentum flux factor c_f).
-- BFD reading: the paper does not state the BFD peak. Its RMSE 0.427 mm and NRMSE 1.15 % give a
-  normalising value of 37.1 mm, the peak if NRMSE was range-normalised; a mean-normalised NRMSE
-  puts the peak at about 45-55 mm. The calibration aims at the mean-normalised reading's low end
-  (45 mm): with draw-in slip and no ply failure the 37.1 mm reading is reached only on the band's
-  edge, and the filling indentation (about 60 mm) points to the larger reading (PHYSICS.md 2.2).
-- Set-ups: the BFD curves are read as the insert alone in a frame (3D-DIC needs a view of the
-  back face), the indentation as the insert on a block of filling, the organ responses as the
-  insert on the thorax (`solver/data/paper_targets.json`, `configurations`).
-- What the preset ranges can reach from the calibrated armour (`tools/calibrate.py reach`, the
-  table below; mesh 1, 2026-12-18, after the armour was written). Searched one row at a time,
-  only the sternum's back-to-front pressure ratio comes inside its band (43.4 %, with the
-  sternum ring's inner radius at its 20 mm bound), and then none of the thorax's other rows is
-  in band. The free-standing rows are in band as stored. The others stay out even searched
-  alone (with the provisional armour the time of the peak compression rate and the stage-III
-  order could be brought in; from the calibrated one they cannot):
-  - the muscle layer's maximum compression (best 4.14 mm against 0.85-1.59 mm), and with it
-    VClocal,max (best 2.58 m/s against 0.19-0.31) and the peak compression rate (best
-    74.9 m/s against 12.1-22.4), whose time stays at first engagement (best 16 us against
-    32-92). The back face bulges into the thorax over about 20 mm of half-width, and the
-    33.7 mm muscle layer flows aside under it: PHYSICS.md 2.3's crater. With the provisional
-    armour the muscle's G at its 10 MPa bound left 3.5 mm; a stiffer laminate in bending
-    widens the bulge but cuts the insert's own BFD;
-  - the stage-III order: the heart's onset comes before the right lung's (margin -45 us
-    stored, -10 us at best, with the lung's K0 at its 5 MPa bound);
-  - the right lung's stress attenuation (best 97.6 % against 59.3-71.3 %): with G = 0 the
-    lung's equivalent stress is its tensor viscosity's, and at the viscosity's 10 Pa s bound
-    its peak is still 2-3 % of the rib's;
-  - the heart's stress attenuation (best 98.4 % against 76.2-88.2 %): no parameter in range
-    moves it by more than 1 point;
-  - the filling indentation: an untangled block reads at most 19.4 mm (readings from softer,
-    tangled fillings do not count), against 52.7-66.1 mm. The armour's BFD on the block would
-    have to be near 60 mm.
-- `tests/solver/test_paper_bands.py` keeps the rows inside their bands inside them and holds the
-  others at the numbers above.
-"""
 
 
 def _run(file: str, **changes):
@@ -236,6 +121,102 @@ def plot_sternum(base, tg: dict) -> None:
     plt.close(fig)
 
 
+def setups_section(tg: dict) -> str:
+    """The set-ups each row is read on and the BFD reading, from the targets' own notes."""
+    lines = ["## Set-ups and readings", ""]
+    for case, reading in tg.get("configurations", {}).items():
+        lines.append(f"- `{case}`: {reading}.")
+    note = tg.get("bfd", {}).get("peak_note")
+    if note:
+        lines.append(f"- BFD peak: {note}")
+    return "\n".join([*lines, ""])
+
+
+def _compact(v: Any, depth: int = 0) -> str:
+    """A record's value on one line: numbers by ``_fmt``, dicts as ``key value; ...``."""
+    if isinstance(v, dict):
+        if depth >= 2:
+            return "..."
+        items = [f"{k} {_compact(x, depth + 1)}" for k, x in v.items() if k not in SKIP_KEYS]
+        return ("{" + "; ".join(items) + "}") if depth else "; ".join(items)
+    if isinstance(v, list) and any(isinstance(x, dict) for x in v):
+        return f"[{len(v)} records]"
+    if isinstance(v, list) and len(v) > 8:
+        return f"[{len(v)} values]"
+    return _fmt(v)
+
+
+STAGE_ORDER = ("armour", "filling", "tissue")  # the order tools/calibrate.py runs them
+SKIP_KEYS = ("grid",)  # the filling stage's 13-point grid stays in the record
+STAGE_FIELDS = ("target", "method", "result", "result_found", "reason", "checks")
+FIELD_LABELS = {
+    "result": "result at the stored values",
+    "result_found": "result at the value found",
+}
+
+
+def calibrated_records() -> list[tuple[str, dict, dict]]:
+    """Every ``calibrated`` record in the presets: (entry, the entry, its record)."""
+    out: list[tuple[str, dict, dict]] = []
+
+    def walk(node: Any, path: str) -> None:
+        if isinstance(node, dict):
+            if isinstance(node.get("calibrated"), dict):
+                out.append((path, node, node["calibrated"]))
+                return
+            for key, child in node.items():
+                walk(child, f"{path}.{key}" if path else key)
+
+    for kind in _presets.KINDS:
+        for name in _presets.names(kind):
+            start = len(out)
+            walk(_presets.load(kind, name), "")
+            out[start:] = [(f"{name}: {p}", e, r) for p, e, r in out[start:]]
+    return out
+
+
+def calibration_section() -> str:
+    """The presets' ``calibrated`` records by stage, then the compaction defaults."""
+    records = calibrated_records()
+    lines = [
+        "## Calibration",
+        "",
+        "The presets' `calibrated` records (`tools/calibrate.py`), by stage: what the stage "
+        "aimed at, how it searched, what the stored values give and, for a stage whose value "
+        "was not taken, the value it found, what that gives and why it was not taken.",
+        "",
+    ]
+    stages: dict[str, list[tuple[str, dict, dict]]] = {}
+    for entry, node, rec in records:
+        stages.setdefault(rec.get("stage", "-"), []).append((entry, node, rec))
+    order = {name: k for k, name in enumerate(STAGE_ORDER)}
+    for stage, group in sorted(stages.items(), key=lambda kv: order.get(kv[0], len(order))):
+        first = group[0][2]
+        taken = first.get("taken", True)
+        lines += [f"### Stage `{stage}`: {'taken' if taken else 'not taken'}", ""]
+        for key in STAGE_FIELDS:
+            if key in first:
+                lines.append(f"- {FIELD_LABELS.get(key, key)}: {_compact(first[key])}")
+        lines += ["", "| entry | stored | unit | range | value found | note |",
+                  "|---|---|---|---|---|---|"]  # fmt: skip
+        for entry, node, rec in group:
+            found = _fmt(rec.get("found")) if "found" in rec else "-"
+            lines.append(
+                f"| `{entry}` | {_fmt(node.get('value'))} | {node.get('unit', '')} "
+                f"| {_fmt(rec.get('range'))} | {found} | {rec.get('note', '')} |"
+            )
+        lines.append("")
+    comp = json.loads(
+        resources.files("solver").joinpath("data", "compaction_defaults.json").read_text()
+    )
+    lines += ["### `compaction` effect defaults", "", comp.get("note", ""), "",
+              "| parameter | value | source |", "|---|---|---|"]  # fmt: skip
+    for key, val in comp.items():
+        if isinstance(val, dict):
+            lines.append(f"| `{key}` | {_fmt(val.get('value'))} | {val.get('source', '')} |")
+    return "\n".join([*lines, ""])
+
+
 REACH = DOCS / "calibration_reach.json"
 
 
@@ -245,7 +226,7 @@ def reach_section() -> str:
         return ""
     rec = json.loads(REACH.read_text())
     lines = [
-        "## What the preset ranges can reach (issue 4)",
+        "## What the preset ranges can reach",
         "",
         f"`tools/calibrate.py reach` ({rec['date']}, mesh 1; `tools/calibration_reach.py` says "
         "how): each row's lowest and highest value with one parameter at a range end and the "
@@ -283,7 +264,10 @@ def reach_section() -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    argparse.ArgumentParser(
+        description="Solve the paper's set-ups and write docs/PAPER.md and its plots."
+    ).parse_args(argv)
     IMG.mkdir(parents=True, exist_ok=True)
     tg = load_paper_targets()
     results = {name: _run(file) for name, file in SETUPS.items()}
@@ -303,7 +287,8 @@ def main() -> None:
             "",
             markdown_table(rows),
             "",
-            NOTES,
+            setups_section(tg),
+            calibration_section(),
             reach_section(),
             "## Curves",
             "",
