@@ -1,4 +1,4 @@
-"""Calibrate the presets' uncertain parameters to the paper's three set-ups (issue 4).
+"""Calibrate the presets' uncertain parameters to the paper's three set-ups.
 
 Rerun: ``.venv/bin/python tools/calibrate.py all [--write]`` (or some stages: ``armour``,
 ``filling``, ``tissue``; ``check`` runs the paper's trends and table with the stored values;
@@ -354,8 +354,8 @@ def main() -> None:
     if args.write and blocked:
         print(f"not written: {blocked}", file=sys.stderr)
     elif args.write and stage_of and not fine_mesh_ok(values):
-        # the 2026-12-13 joint set did this: its impulse inverts the axis muscle element at
-        # mesh_scale 0.5 (tests/verification/test_convergence.py), so it is reported, not written
+        # a joint set whose impulse inverts the axis muscle element at mesh_scale 0.5
+        # (tests/verification/test_convergence.py) is reported, not written
         print("not written: the paper's thorax fails at mesh_scale 0.5 with these values",
               file=sys.stderr)  # fmt: skip
     elif args.write and (stage_of or declined):

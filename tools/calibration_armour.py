@@ -4,24 +4,23 @@ angle, crack speed, draw-in flow stress, bending factor, G12, E1 = E2, G13, fail
 the insert-alone BFD: peak 45 mm, time to peak 1100 us (test). BFD reading: we calibrate to
 the mean-normalised one, at its low end (45 of 45-55 mm). The range-normalised reading
 (0.427 mm / 1.15 % = 37.1 mm) sits on the band's lower edge, and with draw-in slip (no ply
-failure) and the timing the search reaches it only at 37.2 mm or below the band (runs of
-2026-12-14: 37.2 mm at 1166 us; 33.6 mm at 1153 us), while 45 mm at 1058 us is reached
-cleanly; PHYSICS.md 2.2 also notes that the filling indentation (about 60 mm) points to the
-larger reading. The free-standing case is solved at mesh_scale 1 and 0.5 and both must
+failure) and the timing the search reaches it only at 37.2 mm or below the band (37.2 mm at
+1166 us; 33.6 mm at 1153 us), while 45 mm at 1058 us is reached cleanly; the filling
+indentation (about 60 mm) also points to the larger reading. The free-standing case is solved at mesh_scale 1 and 0.5 and both must
 meet the targets (``FINE_MESH``): the peak sits on a plateau, and an optimum found on one
 mesh only moved its time to peak 1059 -> 665 us on the finer one. The search starts from
 the stored values (``x0``). The free-standing runs go to 3 ms and the peak must be the
 maximum there with the BFD falling by 5 % within 500 us after it (``free_standing_peak``):
 with the draw-in flow stress at its 5 MPa bound the BFD still rises at 3 ms, its hinge
-crossing the insert at about sqrt(T / m_areal) = 37 m/s, and a wiggle on that plateau was
-the 2026-12-13 "peak". The final population's candidates, best first, that meet both
+crossing the insert at about sqrt(T / m_areal) = 37 m/s, and a wiggle on that plateau can pass
+for a peak. The final population's candidates, best first, that meet both
 bands on both meshes (``readings_in_bands``) must keep the paper's thorax mesh-converged (BFD
 peak and maximum compression within 2 % between mesh 1 and 0.5, ``thorax_converges``) and
 keep the shipped five-shot group running (``sequence_runs``); when none of the first
 ``ARMOUR_TRIES`` does, ``--write`` writes nothing. Constraints (penalties): the effective
 membrane modulus stays in its 0.5-5 GPa range (PHYSICS.md 6), and the draw-in flow stress
 stays below the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from draw-in slip
-and not from broken plies (the free-standing-only finding of 2026-12-13: a failure-driven optimum gave a
+and not from broken plies (a failure-driven optimum of the free-standing case alone gave a
 68 mm thorax BFD and an inverted thickness trend). The thorax BFD and the thickness and speed
 trends are checked afterwards (``check``).
 """
@@ -147,8 +146,8 @@ class ArmourObjective:
 def calibrate_armour(maxiter: int, start: dict[str, float], workers: int = 1):
     """Free-standing BFD at both meshes (1.0 and ``FINE_MESH``), over 3 ms with spring-back
     (``free_standing_peak``): the peak and its time must hold on the finer mesh too (a
-    plateau's time to peak moved 1059 -> 665 us between the meshes at the 2026-12-13
-    optimum, which was a wiggle on a BFD still rising at 3 ms). Starts from ``start``.
+    plateau's time to peak moved 1059 -> 665 us between the meshes at an optimum found on one
+    mesh, a wiggle on a BFD still rising at 3 ms). Starts from ``start``.
     Returns the final population's candidates, best first, with their misfits."""
     names = list(ARMOUR)
     res = differential_evolution(
@@ -176,8 +175,8 @@ SEQUENCE_RUNS = (
 def sequence_runs(values: dict[str, float]) -> dict[str, Any]:
     """The shipped five-shot group must run with the armour (``SEQUENCE_RUNS``): every shot's
     BFD peak, or the first failure. A calibration that makes a shipped example fail is a
-    regression, not a calibration (2026-12-18: the in-band armours with a converged thorax
-    crushed the muscle under the group's second shot, 30 mm off the first on the next tile)."""
+    regression, not a calibration (in-band armours with a converged thorax have crushed the
+    muscle under the group's second shot, 30 mm off the first on the next tile)."""
     out: dict[str, Any] = {"ok": True}
     for effects, mesh_scale, n_shots in SEQUENCE_RUNS:
         spec = json.loads((SPECS / SEQUENCE_SPEC).read_text())

@@ -1,6 +1,6 @@
 """Stage ``reach`` of the calibration (``tools/calibrate.py reach``): how far each row of the
-paper's table can move inside the preset ranges, measured by solves (issue 4: "where a band
-cannot be met inside the ranges, report the best fit and the bound or mechanism that stops it").
+paper's table can move inside the preset ranges, measured by solves: where a band cannot be met
+inside the ranges, the best fit and the bound or mechanism that stops it.
 
 Two measurements, both from the stored values:
 

@@ -15,8 +15,8 @@
    kinematic quantities, which are off by orders of magnitude). A candidate is taken only when
    it keeps the paper's trends and the thorax's convergence and brings more thorax rows into
    their bands than the stored tissues: a lower misfit with no row in band is not worth moving
-   the stored values (on 2026-12-18 the best one, misfit 489 against the stored 596, had none
-   in band and left compaction's permanent set unobservable: docs/PAPER.md).
+   the stored values (such a candidate can leave compaction's permanent set unobservable on the
+   hidden-effect sequence).
 """
 
 from __future__ import annotations
