@@ -36,9 +36,8 @@ Parameters are handled in normalised form ``u = (theta - min)/(max - min)`` in [
   Nonlinear Regression Analysis (1988) 6.1]: the solver's response is not smooth at the
   forward-difference scale (the sub-microsecond content of element pressures and of the
   accelerometer moves with tiny shifts in timing: a 0.017 mm change of the chest radius
-  moves ``sternum.accel`` by up to 5.5 % of its range; docs/SOLVER.md), so a secant Jacobian can
-  overstate what the data fix (curvature_mismatch, measured: the 5 % secant |J| 77 against
-  19 for the secant from off, a chi2 curvature 16 times too high). For the leading candidates
+  moves ``sternum.accel`` by up to 5.5 % of its range), so a secant Jacobian can overstate
+  what the data fix (docs/notes/solver-measurements.md). For the leading candidates
   the region ``chi2 <= chi2_min + Z_INTERVAL^2 s^2`` is therefore measured by solves along
   each principal direction v_i of J (its right singular vectors), at ``REGION_MULTIPLES`` of
   the linear half-width ``Z s / sv_i`` on both sides (cut at the range); the region's extent
@@ -49,13 +48,10 @@ Parameters are handled in normalised form ``u = (theta - min)/(max - min)`` in [
   centre and its probes are fitted with a quadratic in the distance, and the residuals'
   pooled RMS sigma_r (``chi2_roughness``) is the scatter of one chi2 reading about a smooth
   chi2; a point is inside when ``chi2 <= chi2_min + Z_INTERVAL^2 s^2 + Z_INTERVAL sqrt(2)
-  sigma_r`` (the difference of two readings scatters by sqrt(2) sigma_r) [A]. Measured on the
-  compaction sequence (tests/diagnosis/test_diagnosis_sequence.py; docs/SOLVER.md): chi2
-  along the permanent set, the other parameters held, reads 851-860 over 0.014-0.022 with
-  bumps of 5-10 between neighbours 0.001 apart, the size of the 9 that bounds a 3-sigma
-  region. Letting a fit go on from a region probe that beat its centre (tried, not kept) found
-  lower chi2 farther from the hidden parameters (compaction's radius 57.0 mm for 50,
-  strain_rate_hardening's exponent 8.7 for 4), and the unwidened intervals there missed them.
+  sigma_r`` (the difference of two readings scatters by sqrt(2) sigma_r) [A]: on the
+  compaction sequence (tests/diagnosis/test_diagnosis_sequence.py) chi2's bumps between
+  neighbouring points are the size of the bound itself. A region probe that beats its centre
+  does not restart the fit.
 """
 
 from __future__ import annotations

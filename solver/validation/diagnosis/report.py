@@ -83,9 +83,8 @@ def _pinned(
     the range: the data then ask for a value past the bound. A parameter whose interval runs
     from the bound to the far end (within ``PIN_FRACTION``) is left free by the data along
     that line however the local Jacobian's singular values fall, so where its fit stopped says
-    nothing about the range [A]. (2026-12-20: edge_support's damping ratio fitted 0.995 with
-    interval [0, 1] was called pinned at one fitted point and not at a neighbouring one, 453
-    against 580 MN/m2 of stiffness, by the singular-value ratio alone: 0.28 against 0.12.)"""
+    nothing about the range [A]; the singular-value ratio alone can flip between neighbouring
+    fitted points (docs/notes/solver-measurements.md)."""
     if not ident.get("separately", True):
         return False
     u_off = off_u(effect)
