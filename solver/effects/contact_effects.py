@@ -63,7 +63,7 @@ def apply_trauma_pad(model: ShotModel, params: dict[str, float]) -> None:
     insert sits on it, so the laminate is moved back by t and contact starts at once
     (``gap0 -= t``). Foam densification (bottoming out) is not modelled: the contact kernel
     is linear in the overlap, so the pad stays soft beyond its thickness (a bilinear contact
-    slot would lift this; requested in docs/requests_effects.md).
+    slot would lift this; docs/SOLVER.md, known limits).
     """
     t = params["thickness_mm"] * 1e-3
     if t <= 0.0 or not model.has_tissue:

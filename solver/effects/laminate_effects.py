@@ -31,7 +31,7 @@ def delamination_map(r_mid: np.ndarray, loss: float, radius: float) -> np.ndarra
     0.89 for three). The zone is where the transverse shear under the conoid's load exceeds
     the interlaminar strength: the shear resultant of a plate under a central load falls as
     ``Q = F/(2 pi r)`` outside the loaded patch, so that zone is a disc r < R_d [A: a static
-    map; a progressive rule needs a kernel slot, see docs/requests_effects.md]. The logistic
+    map; a progressive rule needs a kernel slot, docs/SOLVER.md, known limits]. The logistic
     edge of width w keeps the map continuous in R_d.
     """
     return 1.0 - loss / (1.0 + np.exp((r_mid - radius) / DELAMINATION_TAPER_M))

@@ -89,7 +89,7 @@ def apply_strain_rate_hardening(model: ShotModel, params: dict[str, float]) -> N
 
     The tissue law scales the elastic deviatoric stress by ``1 + (eps_dot/C)^(1/P)``
     (``tissue_materials``, columns cs_c, cs_p). The laminate is not included: its kernel has no
-    rate-law slot (docs/requests_effects.md); a static stiffening would duplicate its
+    rate-law slot (docs/SOLVER.md, known limits); a static stiffening would duplicate its
     calibration parameters.
     """
     a = params["increase_at_1000_per_s"]
