@@ -29,7 +29,7 @@ from solver.outputs.summary import summarize  # noqa: E402
 from solver.result import Histories  # noqa: E402
 
 DATA = Path(__file__).resolve().parent / "data" / "paper_b1_histories.npz"
-CONTRACT = ROOT.parent / "shared" / "contracts" / "paper_b1.json"
+CONTRACT = ROOT / "examples" / "paper_b1.json"
 SHOT = {"velocity_m_s": 872.1, "obliquity_deg": 7.2}
 SETUP = "am50_right_anterior"
 
@@ -41,8 +41,8 @@ def regenerate(path: Path) -> None:
     from solver.spec import expand, parse_spec
 
     expanded = expand(parse_spec(CONTRACT.read_text()))
-    model = build_shot(expanded, SHOT)
-    hist = shot_histories(model, run_shot(model, expanded["solver"]), 1e-6)
+    model = build_shot(expanded, expanded.shot_list()[0])
+    hist = shot_histories(model, run_shot(model, expanded.solver), 1e-6)
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(
         path,

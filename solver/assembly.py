@@ -23,7 +23,7 @@ from .kernels.penetration import (
 )
 from .plate_mesh import build_plate, equivalent_radius, plate_params
 from .site import SiteGeometry, build_geometry, mesh_edges
-from .spec import RIB_CAGE
+from .spec import RIB_CAGE, ExpandedSpec
 from .tissue_mesh import (
     axis_nodes,
     back_face_nodes,
@@ -94,25 +94,25 @@ def _param_values(d: dict[str, Any]) -> dict[str, float]:
     return {k: float(presets.value(v)) for k, v in d.items()}
 
 
-def build_projectile(expanded: dict[str, Any], velocity_m_s: float, obliquity_deg: float):
-    proj = expanded["projectile"]
-    pp = presets.parameters("projectiles", proj["preset"])
-    layers = expanded["armor"]["layers"]
+def build_projectile(expanded: ExpandedSpec, velocity_m_s: float, obliquity_deg: float):
+    proj = expanded.projectile
+    pp = presets.parameters("projectiles", proj.preset)
+    layers = expanded.armor.layers
     ceramic = layers[0]
-    cer = presets.parameters("materials", ceramic["material"])
+    cer = presets.parameters("materials", ceramic.material)
     if "target_resistance_pa" not in cer:
         raise SpecError(
-            "armor.layers[0].material", f"'{ceramic['material']}' is not a strike-face ceramic"
+            "armor.layers[0].material", f"'{ceramic.material}' is not a strike-face ceramic"
         )
-    mass = proj["mass_g"] * 1e-3
+    mass = proj.mass_g * 1e-3
     params = projectile_params(
         mass=mass,
-        diameter=proj["diameter_mm"] * 1e-3,
+        diameter=proj.diameter_mm * 1e-3,
         rod_density=pp["rod_density_kg_m3"],
         flow_stress=pp["flow_stress_pa"],
         target_density=cer["density_kg_m3"],
         target_resistance=cer["target_resistance_pa"],
-        ceramic_thickness=ceramic["thickness_mm"] * 1e-3,
+        ceramic_thickness=ceramic.thickness_mm * 1e-3,
         conoid_half_angle_deg=cer["conoid_half_angle_deg"],
         crack_speed=cer["crack_speed_m_s"],
         residual_length_fraction=pp["residual_length_fraction"],
@@ -122,19 +122,19 @@ def build_projectile(expanded: dict[str, Any], velocity_m_s: float, obliquity_de
     return init_penetration_state(params, mass, v_n), params, mass
 
 
-def build_laminate(expanded: dict[str, Any], mesh_scale: float, clamped: bool):
-    layers = expanded["armor"]["layers"]
+def build_laminate(expanded: ExpandedSpec, mesh_scale: float, clamped: bool):
+    layers = expanded.armor.layers
     if len(layers) < 2:
         raise SpecError("armor.layers", "need a strike face and a backing laminate")
     ceramic, back = layers[0], layers[-1]
-    lam = presets.parameters("materials", back["material"])
+    lam = presets.parameters("materials", back.material)
     if "drawin_flow_stress_pa" not in lam:
         raise SpecError(
             f"armor.layers[{len(layers) - 1}].material",
-            f"'{back['material']}' is not a backing laminate",
+            f"'{back.material}' is not a backing laminate",
         )
-    cer = presets.parameters("materials", ceramic["material"])
-    h = back["thickness_mm"] * 1e-3
+    cer = presets.parameters("materials", ceramic.material)
+    h = back.thickness_mm * 1e-3
     params = plate_params(
         h=h,
         rho=lam["density_kg_m3"],
@@ -149,13 +149,11 @@ def build_laminate(expanded: dict[str, Any], mesh_scale: float, clamped: bool):
         fail_strain=lam["failure_strain"],
         bending_factor=lam["bending_factor"],
     )
-    radius = equivalent_radius(back["width_mm"] * 1e-3, back["height_mm"] * 1e-3)
+    radius = equivalent_radius(back.width_mm * 1e-3, back.height_mm * 1e-3)
     n_seg = max(8, int(math.ceil(radius / (PLATE_SEGMENT_M * mesh_scale))))
     # ceramic layers between strike face and backing add mass too (their thickness summed)
     cer_mu = sum(
-        layer["thickness_mm"]
-        * 1e-3
-        * presets.parameters("materials", layer["material"])["density_kg_m3"]
+        layer.thickness_mm * 1e-3 * presets.parameters("materials", layer.material)["density_kg_m3"]
         for layer in layers[:-1]
     )
     cer_rho = cer["density_kg_m3"]
@@ -165,7 +163,7 @@ def build_laminate(expanded: dict[str, Any], mesh_scale: float, clamped: bool):
         params=params,
         ceramic_thickness=cer_mu / cer_rho,
         ceramic_density=cer_rho,
-        ceramic_radius=equivalent_radius(ceramic["width_mm"] * 1e-3, ceramic["height_mm"] * 1e-3),
+        ceramic_radius=equivalent_radius(ceramic.width_mm * 1e-3, ceramic.height_mm * 1e-3),
     )
     n = plate.n_nodes
     pfix = np.zeros((n, 3))
@@ -195,12 +193,12 @@ def tissue_rows(site: dict[str, Any], overrides: dict[str, str]) -> tuple[list[s
     return names, tm.material_table(rows)
 
 
-def build_tissue(site: dict[str, Any], expanded: dict[str, Any], mesh_scale: float):
-    d0 = expanded["impact_site"]["muscle_d0_mm"]
+def build_tissue(site: dict[str, Any], expanded: ExpandedSpec, mesh_scale: float):
+    d0 = expanded.impact_site.muscle_d0_mm
     geom = build_geometry(site, _param_values(site.get("parameters", {})), d0)
     r_edges, z_edges = mesh_edges(geom, mesh_scale)
     x0, conn = structured_mesh(r_edges, z_edges)
-    names, table = tissue_rows(site, expanded["impact_site"]["materials"])
+    names, table = tissue_rows(site, expanded.impact_site.materials)
     cen = element_centroids(x0, conn)
     elem_tissue = np.array([names.index(geom.tissue_at(r, z)) for r, z in cen], dtype=np.int64)
     mat = elem_tissue.copy()  # one material row per tissue name

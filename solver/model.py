@@ -31,7 +31,7 @@ from .kernels.penetration import PS_FORCE, PS_PHASE, PS_WORK
 from .kernels.plate import N_SEG_OUT
 from .result import Histories, Result
 from .sensors import block_probes, plate_probes, thorax_probes
-from .spec import JobSpec, expand, spec_sha256
+from .spec import ExpandedShot, ExpandedSpec, JobSpec, SolverSettings, expand, spec_sha256
 from .state import (
     ContactState,
     LaminateState,
@@ -68,18 +68,18 @@ def _setup_of(site_preset: str, site: dict[str, Any]) -> str:
 
 
 def build_shot(
-    expanded: dict[str, Any], shot: dict[str, Any], offset_xy_m: tuple[float, float] = (0.0, 0.0)
+    expanded: ExpandedSpec, shot: ExpandedShot, offset_xy_m: tuple[float, float] = (0.0, 0.0)
 ) -> ShotModel:
     """All arrays of one shot of an expanded spec, axisymmetric about its own impact point;
     ``offset_xy_m`` places the fixed sensors relative to it (shot sequences)."""
-    solver = expanded["solver"]
-    scale = solver["mesh_scale"]
-    site_name = expanded["impact_site"]["preset"]
+    solver = expanded.solver
+    scale = solver.mesh_scale
+    site_name = expanded.impact_site.preset
     site = presets.load("impact_sites", site_name)
     setup = _setup_of(site_name, site)
-    proj, proj_params, m_p = build_projectile(expanded, shot["velocity_m_s"], shot["obliquity_deg"])
+    proj, proj_params, m_p = build_projectile(expanded, shot.velocity_m_s, shot.obliquity_deg)
     plate, pfix, h = build_laminate(expanded, scale, clamped=site.get("edge") == "clamped")
-    standoff = expanded["armor"]["standoff_mm"] * 1e-3
+    standoff = expanded.armor.standoff_mm * 1e-3
     px0 = plate.X0.copy()
     px0[:, 1] -= 0.5 * h + standoff  # back face at z = -standoff, body surface at z = 0
     probes = plate_probes()
@@ -89,7 +89,7 @@ def build_shot(
             site, expanded, scale
         )
         surf, kc, cc, gap0, dt_c = contact_arrays(
-            tx0, conn, mat, table, tmass, 0.0, solver["contact_penalty_scale"]
+            tx0, conn, mat, table, tmass, 0.0, solver.contact_penalty_scale
         )
         probes += (
             thorax_probes(geom, tx0, conn, offset_xy_m) if setup == "thorax" else block_probes(tx0)
@@ -135,12 +135,12 @@ def build_shot(
         probes=probes,
         source=np.zeros((0, tl.N_SRC)),
         geometry=geom,
-        d0_mm=expanded["impact_site"]["muscle_d0_mm"] if setup == "thorax" else None,
-        vc_filter_cfc=expanded["impact_site"].get("vc_filter_cfc"),
+        d0_mm=expanded.impact_site.muscle_d0_mm if setup == "thorax" else None,
+        vc_filter_cfc=expanded.impact_site.vc_filter_cfc,
         info={
             "insert_curvature_radius_m": (
-                expanded["armor"]["curvature_radius_mm"] * 1e-3
-                if expanded["armor"]["curvature_radius_mm"] is not None
+                expanded.armor.curvature_radius_mm * 1e-3
+                if expanded.armor.curvature_radius_mm is not None
                 else None
             ),
             "standoff_m": standoff,
@@ -148,7 +148,7 @@ def build_shot(
     )
 
 
-def shot_states(model: ShotModel, solver: dict[str, Any], n_out: int, out_dt: float):
+def shot_states(model: ShotModel, solver: SolverSettings, n_out: int, out_dt: float):
     """The typed states (``solver.state``) of one shot, built from its assembled arrays."""
     plate = model.plate
     n_p = plate.n_nodes
@@ -164,7 +164,7 @@ def shot_states(model: ShotModel, solver: dict[str, Any], n_out: int, out_dt: fl
     if model.has_tissue:
         body = body_state(
             model.tx0, model.tconn, model.tmat, model.tmat_table, mass=model.tm,
-            fixed=model.tfix, bulk_q1=solver["q1"], bulk_q2=solver["q2"],
+            fixed=model.tfix, bulk_q1=solver.q1, bulk_q2=solver.q2,
             hourglass_coefficient=HOURGLASS_COEFFICIENT,
         )  # fmt: skip
         contact = ContactState(model.surf, model.kc, model.cc, model.gap0, np.zeros(1))
@@ -185,7 +185,7 @@ def shot_states(model: ShotModel, solver: dict[str, Any], n_out: int, out_dt: fl
 
 def run_shot(
     model: ShotModel,
-    solver: dict[str, Any],
+    solver: SolverSettings,
     *,
     progress: Callable[[float, str], None] | None = None,
     cancelled: Callable[[], bool] | None = None,
@@ -193,15 +193,15 @@ def run_shot(
     stage_prefix: str = "",
 ) -> dict[str, Any]:
     """Run one shot to ``t_end``; returns the raw probe table, ledger history and counters."""
-    t_end = solver["t_end_us"] * 1e-6
-    out_dt = solver["output_interval_us"] * 1e-6
+    t_end = solver.t_end_us * 1e-6
+    out_dt = solver.output_interval_us * 1e-6
     n_out = int(math.floor(t_end / out_dt + 1e-9)) + 1
     states = shot_states(model, solver, n_out, out_dt)
     projectile, laminate, contact, body, sources, energy, recorder = states
-    clock = tl.new_clock(t_end, solver["tssfac"], min(model.dt_contact, source_stable_dt(model)))
+    clock = tl.new_clock(t_end, solver.tssfac, min(model.dt_contact, source_stable_dt(model)))
     # initial force evaluation (dt = 0: no state change) gives the first stable step
     clock[tl.CL_DT_RAW] = tl.evaluate_forces(0.0, 0.0, clock, *states[:6])
-    dt_first = clock[tl.CL_DT_RAW] * solver["tssfac"]
+    dt_first = clock[tl.CL_DT_RAW] * solver.tssfac
     e0 = 0.5 * model.projectile_mass_kg * model.proj[0] ** 2 / TWO_PI
     energy.slots[lg.KINETIC] = e0
     energy.at_step[:] = energy.slots
@@ -236,7 +236,7 @@ def run_shot(
             raise SolverError(
                 "nonfinite", "NaN or Inf in the laminate or projectile state", t_us=t * 1e6
             )
-        dt_stable = clock[tl.CL_DT_RAW] * solver["tssfac"]
+        dt_stable = clock[tl.CL_DT_RAW] * solver.tssfac
         if dt_stable < DT_COLLAPSE_FACTOR * dt_first:
             raise SolverError(
                 "time_step_collapse",
@@ -257,7 +257,7 @@ def run_shot(
         "out": recorder.rows,
         "names": [p[0] for p in model.probes],
         "ledger_cols": slice(n_probes, n_probes + lg.N_SLOTS),
-        "dt_col": recorder.kind.shape[0] - 1,
+        "dt_col": recorder.probe_kind.shape[0] - 1,
         "ledger": energy.at_step.copy(),
         "e0": e0,
         "steps": int(clock[tl.CL_STEPS]),
@@ -340,31 +340,24 @@ def simulate(
 
     wall0 = time.perf_counter()
     expanded = expand(spec)
-    sequence = expanded.get("shots")
-    shots = sequence or [
-        {
-            "velocity_m_s": expanded["projectile"]["velocity_m_s"],
-            "obliquity_deg": expanded["projectile"]["obliquity_deg"],
-            "offset_x_mm": 0.0,
-            "offset_y_mm": 0.0,
-        }
-    ]
-    effects = [(catalog()[e["name"]], e["params"]) for e in expanded["effects"]]
-    out_dt = expanded["solver"]["output_interval_us"] * 1e-6
+    sequence = expanded.shots
+    shots = expanded.shot_list()
+    effects = [(catalog()[e.name], e.params) for e in expanded.effects]
+    out_dt = expanded.solver.output_interval_us * 1e-6
     memory = new_memory(expanded)
     summaries, histories = [], []
     cycles = steps = 0
     dt_min = math.inf
     n = len(shots)
     for k, shot in enumerate(shots):
-        centre = (shot["offset_x_mm"] * 1e-3, shot["offset_y_mm"] * 1e-3)
+        centre = (shot.offset_x_mm * 1e-3, shot.offset_y_mm * 1e-3)
         model = build_shot(expanded, shot, centre)
         carry = prepare_shot(model, memory, centre, expanded)
         apply_physical_effects(model, effects)
         try:
             raw = run_shot(
                 model,
-                expanded["solver"],
+                expanded.solver,
                 progress=progress,
                 cancelled=cancelled,
                 progress_span=(k / n, (k + 1) / n),
@@ -380,9 +373,9 @@ def simulate(
         for channel, values in hist.channels.items():
             if not np.all(np.isfinite(values)):
                 raise SolverError("nonfinite", f"channel {channel} holds NaN or Inf")
-        summary = shot_summary(model, raw, hist, expanded["impact_site"]["preset"])
+        summary = shot_summary(model, raw, hist, expanded.impact_site.preset)
         if sequence:
-            summary["shot"] = {"index": k + 1, "velocity_m_s": shot["velocity_m_s"], **carry}
+            summary["shot"] = {"index": k + 1, "velocity_m_s": shot.velocity_m_s, **carry}
         finish_shot(model, raw, memory, centre)
         summaries.append(summary)
         histories.append(hist)
@@ -439,5 +432,4 @@ def warm_up() -> None:
         }
     )
     expanded = expand(spec)
-    shot = {"velocity_m_s": 400.0, "obliquity_deg": 0.0}
-    run_shot(build_shot(expanded, shot), expanded["solver"])
+    run_shot(build_shot(expanded, expanded.shot_list()[0]), expanded.solver)

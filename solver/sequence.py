@@ -40,6 +40,7 @@ from . import presets
 from .kernels import penetration as pen
 from .kernels import plate as pk
 from .plate_mesh import init_segment_state
+from .spec import ExpandedSpec
 
 GRID_M = 2.0e-3
 N_THETA = 48
@@ -127,24 +128,22 @@ class InsertMemory:
             self.hit_tiles.add(tile_of(centre[0], centre[1], self.tile_m))
 
 
-def new_memory(expanded: dict[str, Any]) -> InsertMemory:
-    layers = expanded["armor"]["layers"]
+def new_memory(expanded: ExpandedSpec) -> InsertMemory:
+    layers = expanded.armor.layers
     back = layers[-1]
-    tile = layers[0].get("tile_mm")
-    return InsertMemory(
-        back["width_mm"] * 1e-3, back["height_mm"] * 1e-3, tile * 1e-3 if tile else None
-    )
+    tile = layers[0].tile_mm
+    return InsertMemory(back.width_mm * 1e-3, back.height_mm * 1e-3, tile * 1e-3 if tile else None)
 
 
 def prepare_shot(
-    model: Any, memory: InsertMemory, centre: tuple[float, float], expanded: dict[str, Any]
+    model: Any, memory: InsertMemory, centre: tuple[float, float], expanded: ExpandedSpec
 ) -> dict[str, Any]:
     """Give a shot's model what earlier shots left (see the module docstring); returns a log."""
     log: dict[str, Any] = {"offset_mm": [centre[0] * 1e3, centre[1] * 1e3]}
     model.info["flat_w0"] = model.px0[:, 1].copy()
     plate = model.plate
-    ceramic = expanded["armor"]["layers"][0]
-    cer = presets.parameters("materials", ceramic["material"])
+    ceramic = expanded.armor.layers[0]
+    cer = presets.parameters("materials", ceramic.material)
     # ceramic by tile
     if memory.tile_m is not None:
         tile = tile_of(centre[0], centre[1], memory.tile_m)

@@ -226,79 +226,146 @@ def spec_error(exc: ValidationError) -> SpecError:
     return SpecError(error_field(tuple(first["loc"])), msg)
 
 
-def expand(spec: JobSpec) -> dict[str, Any]:
+class _Expanded(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ExpandedProjectile(_Expanded):
+    preset: str
+    velocity_m_s: float
+    obliquity_deg: float
+    mass_g: float
+    diameter_mm: float
+
+
+class ExpandedLayer(_Expanded):
+    material: str
+    thickness_mm: float
+    width_mm: float
+    height_mm: float
+    tile_mm: float | None = None
+
+
+class ExpandedArmor(_Expanded):
+    preset: str
+    layers: list[ExpandedLayer]
+    curvature_radius_mm: float | None
+    standoff_mm: float
+
+
+class ExpandedImpactSite(_Expanded):
+    preset: str
+    muscle_d0_mm: float | None
+    materials: dict[str, str]
+    vc_filter_cfc: int | None = None
+
+
+class ExpandedEffect(_Expanded):
+    name: str
+    params: dict[str, float]
+
+
+class ExpandedShot(_Expanded):
+    velocity_m_s: float
+    offset_x_mm: float
+    offset_y_mm: float
+    obliquity_deg: float
+
+
+class ExpandedSpec(_Expanded):
+    """A spec with every preset value written out: what the solver reads, and what is hashed."""
+
+    projectile: ExpandedProjectile
+    armor: ExpandedArmor
+    impact_site: ExpandedImpactSite
+    effects: list[ExpandedEffect]
+    solver: SolverSettings
+    shots: list[ExpandedShot] | None = None
+    name: str | None = None
+
+    def shot_list(self) -> list[ExpandedShot]:
+        """The shots to run: the sequence, or the projectile's one shot at the impact point."""
+        if self.shots:
+            return list(self.shots)
+        p = self.projectile
+        return [ExpandedShot(velocity_m_s=p.velocity_m_s, offset_x_mm=0.0, offset_y_mm=0.0,
+                             obliquity_deg=p.obliquity_deg)]  # fmt: skip
+
+    def canonical(self) -> dict[str, Any]:
+        """The hashed form: ``name`` left out, the CFC class and the shots only when asked."""
+        out = self.model_dump(exclude={"name", "shots"})
+        if self.impact_site.vc_filter_cfc is None:
+            del out["impact_site"]["vc_filter_cfc"]
+        if self.shots is not None:
+            out["shots"] = [shot.model_dump() for shot in self.shots]
+        return out
+
+
+def expand(spec: JobSpec) -> ExpandedSpec:
     """The spec with every preset value written out (the form that is hashed), ``name`` kept."""
     proj = presets.load("projectiles", spec.projectile.preset)["spec"]
     armor = presets.load("armors", spec.armor.preset)["spec"]
     site = presets.load("impact_sites", spec.impact_site.preset)["spec"]
     p = spec.projectile
-    out: dict[str, Any] = {
-        "projectile": {
-            "preset": p.preset,
-            "velocity_m_s": p.velocity_m_s,
-            "obliquity_deg": p.obliquity_deg,
-            "mass_g": p.mass_g if p.mass_g is not None else proj["mass_g"],
-            "diameter_mm": p.diameter_mm if p.diameter_mm is not None else proj["diameter_mm"],
-        },
-        "armor": {
-            "preset": spec.armor.preset,
-            "layers": expanded_layers(spec),
-            "curvature_radius_mm": (
+    return ExpandedSpec(
+        projectile=ExpandedProjectile(
+            preset=p.preset,
+            velocity_m_s=p.velocity_m_s,
+            obliquity_deg=p.obliquity_deg,
+            mass_g=p.mass_g if p.mass_g is not None else proj["mass_g"],
+            diameter_mm=p.diameter_mm if p.diameter_mm is not None else proj["diameter_mm"],
+        ),
+        armor=ExpandedArmor(
+            preset=spec.armor.preset,
+            layers=[ExpandedLayer(**layer) for layer in expanded_layers(spec)],
+            curvature_radius_mm=(
                 spec.armor.curvature_radius_mm
                 if spec.armor.curvature_radius_mm is not None
                 else armor["curvature_radius_mm"]
             ),
-            "standoff_mm": (
+            standoff_mm=(
                 spec.armor.standoff_mm
                 if spec.armor.standoff_mm is not None
                 else armor["standoff_mm"]
             ),
-        },
-        "impact_site": {
-            "preset": spec.impact_site.preset,
-            "muscle_d0_mm": (
+        ),
+        impact_site=ExpandedImpactSite(
+            preset=spec.impact_site.preset,
+            muscle_d0_mm=(
                 spec.impact_site.muscle_d0_mm
                 if spec.impact_site.muscle_d0_mm is not None
                 else site.get("muscle_d0_mm")
             ),
-            "materials": dict(spec.impact_site.materials or {}),
-        },
-        "effects": [_expanded_effect(e) for e in spec.effects],
-        "solver": spec.solver.model_dump(),
-    }
-    if spec.impact_site.vc_filter_cfc is not None:  # only when asked: other hashes unchanged
-        out["impact_site"]["vc_filter_cfc"] = spec.impact_site.vc_filter_cfc
-    for layer in out["armor"]["layers"]:
-        layer.setdefault("tile_mm", None)
-    if spec.shots is not None:
-        out["shots"] = [
-            {
-                "velocity_m_s": s.velocity_m_s,
-                "offset_x_mm": s.offset_x_mm,
-                "offset_y_mm": s.offset_y_mm,
-                "obliquity_deg": s.obliquity_deg
-                if s.obliquity_deg is not None
-                else p.obliquity_deg,
-            }
+            materials=dict(spec.impact_site.materials or {}),
+            vc_filter_cfc=spec.impact_site.vc_filter_cfc,
+        ),
+        effects=[_expanded_effect(e) for e in spec.effects],
+        solver=spec.solver,
+        shots=None
+        if spec.shots is None
+        else [
+            ExpandedShot(
+                velocity_m_s=s.velocity_m_s,
+                offset_x_mm=s.offset_x_mm,
+                offset_y_mm=s.offset_y_mm,
+                obliquity_deg=s.obliquity_deg if s.obliquity_deg is not None else p.obliquity_deg,
+            )
             for s in spec.shots
-        ]
-    if spec.name is not None:
-        out["name"] = spec.name
-    return out
+        ],
+        name=spec.name,
+    )
 
 
-def _expanded_effect(use: EffectUse) -> dict[str, Any]:
+def _expanded_effect(use: EffectUse) -> ExpandedEffect:
     effect = declared()[use.name]
     params = {p.name: p.default for p in effect.params}
     params.update(use.params)
-    return {"name": use.name, "params": params}
+    return ExpandedEffect(name=use.name, params=params)
 
 
 def canonical_json(spec: JobSpec) -> bytes:
     """RFC 8785 canonical JSON of the expanded spec without ``name``."""
-    body = expand(spec)
-    body.pop("name", None)
-    return rfc8785.dumps(body)
+    return rfc8785.dumps(expand(spec).canonical())
 
 
 def spec_sha256(spec: JobSpec) -> str:

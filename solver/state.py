@@ -111,8 +111,8 @@ class EnergyLedger(NamedTuple):
 class Recorder(NamedTuple):
     """History probes (``kernels.timeloop`` PR_* kinds) on a uniform output grid."""
 
-    kind: np.ndarray  # (p,) int64
-    index: np.ndarray  # (p,) int64
+    probe_kind: np.ndarray  # (p,) int64 PR_* kind
+    probe_index: np.ndarray  # (p,) int64 node, element, slot or segment it reads
     previous: np.ndarray  # (p,) probe values at the last step
     current: np.ndarray  # (p,)
     rows: np.ndarray  # (n_out, p) interpolated to k * interval_s
@@ -202,8 +202,8 @@ def new_recorder(kind, index, n_out: int, interval_s: float) -> Recorder:
     kind = np.ascontiguousarray(kind, dtype=np.int64)
     n = kind.shape[0]
     return Recorder(
-        kind=kind,
-        index=np.ascontiguousarray(index, dtype=np.int64),
+        probe_kind=kind,
+        probe_index=np.ascontiguousarray(index, dtype=np.int64),
         previous=np.zeros(n),
         current=np.zeros(n),
         rows=np.zeros((n_out, n)),

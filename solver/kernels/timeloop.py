@@ -299,11 +299,17 @@ def drift_body(body, dt, dtv, kinetic):
 @numba.njit(cache=True, nogil=True)
 def _record(recorder, t_old, t, dt, projectile, laminate, body, ledger, clock):
     """Read every probe and interpolate it linearly onto the rows due in (t_old, t]."""
-    n_probes = recorder.kind.shape[0]
+    n_probes = recorder.probe_kind.shape[0]
     for k in range(n_probes):
         recorder.previous[k] = recorder.current[k]
         recorder.current[k] = probe_value(
-            recorder.kind[k], recorder.index[k], projectile, laminate, body, ledger, clock
+            recorder.probe_kind[k],
+            recorder.probe_index[k],
+            projectile,
+            laminate,
+            body,
+            ledger,
+            clock,
         )
     rows = recorder.rows
     interval = recorder.interval_s
@@ -318,9 +324,15 @@ def _record(recorder, t_old, t, dt, projectile, laminate, body, ledger, clock):
 @numba.njit(cache=True, nogil=True)
 def start_recording(recorder, projectile, laminate, body, ledger, clock):
     """Read every probe at the initial state (the value the first interval starts from)."""
-    for k in range(recorder.kind.shape[0]):
+    for k in range(recorder.probe_kind.shape[0]):
         recorder.current[k] = probe_value(
-            recorder.kind[k], recorder.index[k], projectile, laminate, body, ledger, clock
+            recorder.probe_kind[k],
+            recorder.probe_index[k],
+            projectile,
+            laminate,
+            body,
+            ledger,
+            clock,
         )
 
 

@@ -24,11 +24,10 @@ from solver.kernels import tissue_materials as tm
 from solver.model import build_shot, run_shot
 from solver.spec import expand
 
-SHOT = {"velocity_m_s": 872.1, "obliquity_deg": 7.2}
-
 
 def built():
-    return build_shot(expand(fast_spec()), SHOT)
+    expanded = expand(fast_spec())
+    return build_shot(expanded, expanded.shot_list()[0])
 
 
 def test_wood_mixture_limits_and_one_percent_gas():
@@ -153,7 +152,7 @@ def test_compaction_needs_prior_hits_and_then_stiffens_the_hit_zone():
     assert np.all(hit.tmat_table[hit.tmat[near], tm.C_STIFFENING] == 0.5)
     assert np.all(hit.tmat_table[hit.tmat[far], tm.C_STIFFENING] == 0.0)
     assert hit.tm.sum() > base.tm.sum()  # denser after the permanent set
-    solver = expand(fast_spec())["solver"]
+    solver = expand(fast_spec()).solver
     bfd = run_shot(base, solver)["out"][:, 0]
     bfd_hit = run_shot(hit, solver)["out"][:, 0]
     assert np.max(np.abs(bfd_hit - bfd)) > 1e-3 * np.ptp(bfd)

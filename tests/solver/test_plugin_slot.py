@@ -20,10 +20,10 @@ def push_plate_centre(t, dt, params, px, pv, pf, tx, tv, tf, ledger):
 
 def _run(with_term: bool):
     e = expand(parse_spec(paper_spec("paper_free_standing", solver={"t_end_us": 300})))
-    model = build_shot(e, {"velocity_m_s": 872.1, "obliquity_deg": 7.2})
+    model = build_shot(e, e.shot_list()[0])
     if with_term:
         model.step_terms.append((push_plate_centre, np.array([200.0])))
-    return run_shot(model, e["solver"])
+    return run_shot(model, e.solver)
 
 
 def test_plugin_term_changes_the_run_and_the_ledger_still_closes():

@@ -68,10 +68,10 @@ def test_progress_is_reported_and_cancel_stops_between_chunks():
 
 def test_guard_stops_a_blow_up_with_a_clear_reason():
     e = expand(parse_spec(paper_spec(solver={"t_end_us": 200, "mesh_scale": 2.0})))
-    model = build_shot(e, {"velocity_m_s": 872.1, "obliquity_deg": 7.2})
+    model = build_shot(e, e.shot_list()[0])
     model.tmat_table[:, 3] *= np.nan  # poison every tissue's bulk modulus
     with pytest.raises(SolverError) as info:
-        run_shot(model, e["solver"])
+        run_shot(model, e.solver)
     assert info.value.reason in {"nonfinite", "energy_balance", "inverted_element"}
 
 
@@ -79,7 +79,7 @@ def test_a_collapsing_time_step_is_a_solver_error(monkeypatch):
     from solver.kernels import timeloop as tl
 
     e = expand(parse_spec(paper_spec(solver={"t_end_us": 400, "mesh_scale": 2.0})))
-    model = build_shot(e, {"velocity_m_s": 872.1, "obliquity_deg": 7.2})
+    model = build_shot(e, e.shot_list()[0])
     real_advance = tl.advance
 
     def collapsing(n_steps, clock, *args):
@@ -89,7 +89,7 @@ def test_a_collapsing_time_step_is_a_solver_error(monkeypatch):
 
     monkeypatch.setattr(tl, "advance", collapsing)
     with pytest.raises(SolverError) as info:
-        run_shot(model, e["solver"])
+        run_shot(model, e.solver)
     assert info.value.reason == "time_step_collapse"
     assert info.value.t_us is not None and info.value.t_us > 0
 

@@ -24,7 +24,7 @@ def test_expanded_b1_hashes_like_b1():
     short = parse_spec((EXAMPLES / "paper_b1.json").read_text())
     full = parse_spec((EXAMPLES / "paper_b1_expanded.json").read_text())
     assert spec_sha256(short) == spec_sha256(full)
-    assert expand(short)["armor"]["layers"][0]["tile_mm"] == 50.0
+    assert expand(short).armor.layers[0].tile_mm == 50.0
 
 
 def test_name_is_not_part_of_the_hash_but_physics_is():
@@ -103,17 +103,17 @@ def test_rib_cage_override_is_accepted():
             "impact_site": {"materials": {"rib_cage": "muscle"}},
         }
     )
-    assert expand(spec)["impact_site"]["materials"] == {"rib_cage": "muscle"}
+    assert expand(spec).impact_site.materials == {"rib_cage": "muscle"}
 
 
 def test_vc_filter_is_optional_and_only_a_spec_that_asks_hashes_differently():
     base = json.loads((EXAMPLES / "paper_b1.json").read_text())
     h = spec_sha256(parse_spec(base))
-    assert "vc_filter_cfc" not in expand(parse_spec(base))["impact_site"]
+    assert "vc_filter_cfc" not in expand(parse_spec(base)).canonical()["impact_site"]
     asked = json.loads(json.dumps(base))
     asked["impact_site"]["vc_filter_cfc"] = 180
     spec = parse_spec(asked)
-    assert expand(spec)["impact_site"]["vc_filter_cfc"] == 180
+    assert expand(spec).impact_site.vc_filter_cfc == 180
     assert spec_sha256(spec) != h
     asked["impact_site"]["vc_filter_cfc"] = 123  # not an SAE J211 class
     with pytest.raises(SpecError) as info:

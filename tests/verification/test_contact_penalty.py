@@ -27,7 +27,7 @@ SPEC = Path(__file__).resolve().parents[2] / "examples" / "paper_b1.json"
 @pytest.fixture(scope="module")
 def body():
     expanded = expand(parse_spec(json.loads(SPEC.read_text())))
-    site = presets.load("impact_sites", expanded["impact_site"]["preset"])
+    site = presets.load("impact_sites", expanded.impact_site.preset)
     _, x0, conn, _, table, mat, _, mass, _ = build_tissue(site, expanded, 1.0)
     return x0, conn, table, mat, mass
 
