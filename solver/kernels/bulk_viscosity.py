@@ -15,7 +15,7 @@ Q2_DEFAULT = 0.06  # linear coefficient
 TSSFAC = 0.9  # time-step scale factor applied by the driver
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def bulk_viscosity_q(rho, length, c, eps_dot, q1, q2):
     """``q = rho l (Q1 l eps_dot^2 - Q2 c eps_dot)`` for ``eps_dot < 0``, else 0.
 
@@ -28,7 +28,7 @@ def bulk_viscosity_q(rho, length, c, eps_dot, q1, q2):
     return rho * length * (q1 * length * eps_dot * eps_dot - q2 * c * eps_dot)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def stable_time_step(length, c, eps_dot, q1, q2, q_extra):
     """``dt = l / (Q + sqrt(Q^2 + c^2))`` with ``Q = Q2 c + Q1 l |eps_dot| + q_extra``.
 

@@ -40,7 +40,7 @@ STATUS_INVERTED = 1
 STATUS_NONFINITE = 2
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def tissue_forces(
     x, v, conn, mat, mat_table, stress, hist, hg, q1, q2, hg_coef, dt, f, ledger,
     elem_pressure, elem_vm, status,

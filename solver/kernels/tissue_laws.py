@@ -61,10 +61,14 @@ from .tissue_materials import (
 
 LOCK_CAP = 0.98  # beyond mu/mu_max = LOCK_CAP the locking law continues linearly (stays finite)
 
-_jit = numba.njit(cache=True, nogil=True)
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+# the laws are inlined into the element loop at numba's IR level: as separate compiled
+# functions each call goes through numba's calling convention and costs about a third of the
+# tissue kernel's time
+_jit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
-@_jit
+@_jit_inline
 def locking_pressure(k0, mu, mu_max):
     """Compaction law ``p = K0 mu / (1 - mu/mu_max)`` [L: Rice 1983 form; PHYSICS.md 2.3].
 
@@ -82,7 +86,7 @@ def locking_pressure(k0, mu, mu_max):
     return k0 * LOCK_CAP * mu_max * d + k0 * d * d * (mu - LOCK_CAP * mu_max), k0 * d * d
 
 
-@_jit
+@_jit_inline
 def _rotate_add(hist, e, base, wdt, c, d_rr, d_zz, d_tt, d_rz):
     """Jaumann-rotate the deviator in hist[e, base:base+4] and add ``c * D'``; return it."""
     a_rr = hist[e, base]
@@ -100,7 +104,7 @@ def _rotate_add(hist, e, base, wdt, c, d_rr, d_zz, d_tt, d_rz):
     return n_rr, n_zz, n_tt, n_rz
 
 
-@_jit
+@_jit_inline
 def _maxwell(hist, e, base, g_i, tau, wdt, dt, d_rr, d_zz, d_tt, d_rz):
     """Maxwell branch ``h_dot + h/tau = 2 G_i D'``, exact for constant D' over the step.
 
@@ -124,7 +128,7 @@ def _maxwell(hist, e, base, g_i, tau, wdt, dt, d_rr, d_zz, d_tt, d_rz):
     return n_rr, n_zz, n_tt, n_rz
 
 
-@_jit
+@_jit_inline
 def _cs_factor(c, p, eps_dot):
     """Cowper-Symonds factor ``1 + (eps_dot/C)^(1/P)`` [L: Cowper & Symonds 1957]; 1 if off."""
     if c <= 0.0 or eps_dot <= 0.0:
@@ -132,7 +136,7 @@ def _cs_factor(c, p, eps_dot):
     return 1.0 + (eps_dot / c) ** (1.0 / p)
 
 
-@_jit
+@_jit_inline
 def material_update(mt, m, e, d_rr, d_zz, d_tt, d_rz, wdt, dt, jac, stress, hist):
     """Update element e (material row m) to the new step; returns ``(p, M, eta, M_hg)``.
 
@@ -233,7 +237,7 @@ def material_update(mt, m, e, d_rr, d_zz, d_tt, d_rz, wdt, dt, jac, stress, hist
     return p, m_wave, eta, m_hg
 
 
-@_jit
+@_jit_inline
 def _j2_damage(mt, m, e, e_rr, e_zz, e_tt, d_rz, wdt, dt, jac, hist):
     """J2 radial return with linear hardening, Cowper-Symonds and Lemaitre damage.
 
