@@ -1,5 +1,6 @@
 """service's import graph keeps its contracts (pyproject's [tool.importlinter]): HTTP resources
-above the job engine above the database, and no cycle between sibling modules or packages."""
+above the job engine above the database, the engine free of the web stack, and no cycle
+between sibling modules or packages."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 
 from svc_helpers import ROOT
 
-CONTRACTS = ("service-layers", "service-acyclic")
+CONTRACTS = ("service-layers", "service-engine-no-http", "service-acyclic")
 
 
 def test_service_keeps_its_import_contracts() -> None:
