@@ -23,7 +23,7 @@ import numpy as np
 from .kernels import timeloop as tl
 from .kernels.penetration import PS_L, PS_V
 from .site import Band, Layer, SiteGeometry
-from .tissue_mesh import element_at
+from .tissue_mesh import element_at, element_centroids
 
 AXIS_R_M = 1.0e-5  # "at the impact point": inside the first element column
 EPS_Z_M = 1.0e-5
@@ -97,8 +97,10 @@ def thorax_probes(
     out: list[tuple[str, int, int]] = []
     pos = sensor_positions(geom)
 
+    centroids = element_centroids(x0, conn)
+
     def elem(r: float, z: float) -> int:
-        return element_at(x0, conn, r, z)
+        return element_at(x0, conn, r, z, centroids)
 
     def radius(name: str) -> float:
         px, py = pos[name]

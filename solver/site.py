@@ -65,6 +65,28 @@ class SiteGeometry:
                 return b.layers[-1].tissue
         raise ValueError(f"r = {r_m} m lies outside the body")
 
+    def tissue_indices(self, r_m: np.ndarray, z_m: np.ndarray, names: list[str]) -> np.ndarray:
+        """``names.index(tissue_at(r, z))`` for arrays of points at once (int64), the same
+        first-band, first-layer rule; ValueError if a point lies outside the body."""
+        r = np.asarray(r_m, dtype=float)
+        z = np.asarray(z_m, dtype=float)
+        out = np.full(r.shape, -1, dtype=np.int64)
+        todo = np.ones(r.shape, dtype=bool)
+        for b in self.bands:
+            in_band = todo & (b.r_in_m <= r) & (r < b.r_out_m)
+            if b is self.bands[-1]:
+                in_band |= todo & (r >= b.r_out_m)
+            out[in_band] = names.index(b.layers[-1].tissue)
+            left = in_band.copy()
+            for layer in b.layers:
+                in_layer = left & (layer.z_top_m <= z) & (z < layer.z_bottom_m)
+                out[in_layer] = names.index(layer.tissue)
+                left &= ~in_layer
+            todo &= ~in_band
+        if np.any(todo):
+            raise ValueError(f"r = {float(r[todo][0])} m lies outside the body")
+        return out
+
 
 def build_geometry(
     site: dict[str, Any], params: dict[str, float], d0_mm: float | None

@@ -133,32 +133,42 @@ def outer_nodes(x0: np.ndarray) -> np.ndarray:
     return idx[np.argsort(x0[idx, 1], kind="stable")]
 
 
-def _cross2(u: np.ndarray, w: np.ndarray) -> float:
-    return float(u[0] * w[1] - u[1] * w[0])
-
-
-def element_at(x: np.ndarray, conn: np.ndarray, r_m: float, z_m: float) -> int:
+def element_at(
+    x: np.ndarray,
+    conn: np.ndarray,
+    r_m: float,
+    z_m: float,
+    centroids: np.ndarray | None = None,
+) -> int:
     """Index of the element containing the point (r_m, z_m); ValueError if none does.
 
     A point on a shared edge goes to the lowest-numbered element. Works on a deformed mesh
-    (each quad is split into two triangles for the test).
+    (each quad is split into two triangles for the test). ``centroids``: the elements'
+    ``element_centroids(x, conn)``, for a caller that looks up many points on one mesh.
     """
     p = np.array([r_m, z_m])
-    cand = np.argsort(np.sum((element_centroids(x, conn) - p) ** 2, axis=1))[:16]
+    if centroids is None:
+        centroids = element_centroids(x, conn)
+    cand = np.argsort(np.sum((centroids - p) ** 2, axis=1))[:16]
     tol = 1e-12 * max(float(np.ptp(x)), 1e-30)
-    hits = []
-    for e in cand:
-        q = x[conn[e]]
-        for a, b, c in ((q[0], q[1], q[2]), (q[0], q[2], q[3])):
-            d1 = _cross2(b - a, p - a)
-            d2 = _cross2(c - b, p - b)
-            d3 = _cross2(a - c, p - c)
-            if min(d1, d2, d3) >= -tol * max(np.ptp(q), 1e-30):
-                hits.append(int(e))
-                break
-    if not hits:
+    q = x[conn[cand]]  # (n_cand, 4, 2)
+    span = q.reshape(q.shape[0], -1)
+    limit = -tol * np.maximum(span.max(axis=1) - span.min(axis=1), 1e-30)
+    hit = np.zeros(cand.size, dtype=bool)
+    for a, b, c in ((0, 1, 2), (0, 2, 3)):
+        qa, qb, qc = q[:, a], q[:, b], q[:, c]
+        d1 = _cross2(qb - qa, p - qa)
+        d2 = _cross2(qc - qb, p - qb)
+        d3 = _cross2(qa - qc, p - qc)
+        hit |= np.minimum(np.minimum(d1, d2), d3) >= limit
+    if not np.any(hit):
         raise ValueError(f"no element contains (r, z) = ({r_m}, {z_m}) m")
-    return min(hits)
+    return int(cand[hit].min())
+
+
+def _cross2(u: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """z component of u x w for rows of 2-vectors."""
+    return u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
 
 
 def segment_pressure_loads(x0: np.ndarray, nodes: np.ndarray, pressure_pa) -> np.ndarray:
