@@ -1,7 +1,7 @@
 """Compare the summaries of the paper's three set-ups with its numbers (the acceptance table).
 
 Paper: Gui, Zhu et al., CMES 148(1) 2026; numbers from ``solver/data/paper_targets.json`` (a copy
-of the project's reference targets). Bands are the project's acceptance bands (issue text):
+of the project's reference targets). Bands are the project's acceptance bands:
 
 - insert alone (free_standing): BFD peak in 37-60 mm; time to peak 1000-1300 us;
 - insert on the filling block: indentation 58.5-60.1 mm widened by 10 % (52.7-66.1 mm);

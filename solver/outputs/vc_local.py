@@ -13,12 +13,10 @@ D_local is first passed through that SAE J211-1 / ISO 6487 channel-frequency-cla
 (``signal.filters.cfc_filter``, the forward-backward Butterworth), and the compression, its
 rate and VC all come from the filtered D_local, as an ATD's thorax deflection is filtered (at
 CFC 600) before its VC [L: SAE J211-1 recommended channel classes, thorax deflection CFC 600;
-SAE J1727 (2015) calculation guideline, VC from the CFC 600 deflection]. Measured on the
-paper's case (docs/SOLVER.md): most of the raw compression peak lies at high frequency, so the
-filter changes the numbers a lot (VClocal,max 28.8 m/s raw, 4.0 at CFC 600, 0.52 at CFC 180).
-The paper: D0 33.71 mm,
-max compression 1.22 mm (3.62 %), peak compression velocity 17.24 m/s at 62 us on our clock,
-VClocal,max 0.249 m/s.
+SAE J1727 (2015) calculation guideline, VC from the CFC 600 deflection]. On the paper's case
+most of the raw compression peak lies at high frequency, so the filter changes the numbers a
+lot (docs/SOLVER.md gives the figures). The paper: D0 33.71 mm, max compression 1.22 mm
+(3.62 %), peak compression velocity 17.24 m/s at 62 us on our clock, VClocal,max 0.249 m/s.
 """
 
 from __future__ import annotations
