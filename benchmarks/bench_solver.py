@@ -1,15 +1,22 @@
-"""Speed and memory of the solver on the paper's case (issue 2). Prints figures; asserts nothing.
+"""Speed and memory of the solver on the paper's case, against its musts and goals.
 
 Run from the repository root: ``.venv/bin/python benchmarks/bench_solver.py [--repeats N]``.
-Figures (medians of N warm runs in one process, one numba thread):
-- the paper's case (paper_b1.json) wall time of ``simulate`` and of the time loop alone,
-  element-cycles (PHYSICS.md 3) and ns per element-cycle, and the same per subsystem (each
-  kernel timed on the case's own arrays at a mid-run state);
-- the same case at mesh_scale 0.5, and how the stable step scales with element size;
-- first run with an empty numba cache and a cached start, each in a fresh process;
-- peak memory (max RSS) of a process that runs the paper's case;
-- the tissue kernel against a small C version of it (benchmarks/bench_tissue_kernel.py).
-The machine is shared and noisy: compare ratios measured in one run, not absolute times.
+One run prints (medians of N warm runs in one process, one numba thread):
+
+- the paper's case (``examples/paper_b1.json``): ``solver.simulate`` wall time, and inside it
+  the set-up (``model.build_shot``), the outputs (``report.shot_histories`` and
+  ``report.shot_summary``: channels, peaks, fits, attenuation, VClocal, risk, stages) and the
+  time loop as the rest; element-cycles (PHYSICS.md 3) and ns per element-cycle;
+- the outputs one by one on the case's histories;
+- ns per element-cycle of each subsystem's kernel alone (tissue, laminate, contact, rod) on
+  the case's own arrays;
+- the case at mesh_scale 0.5;
+- the first result with an empty numba cache and with a warm one, each in a fresh process
+  (a fresh ``NUMBA_CACHE_DIR``), and the peak memory (max RSS) of such a process;
+- two C yardsticks (``bench_tissue_kernel.py``): the tissue kernel against its C version and
+  the 1D Lagrangian floor, each with the ratio numba / C.
+
+The machine may be shared: compare medians and ratios measured in one run.
 """
 
 from __future__ import annotations
@@ -22,22 +29,34 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import numpy as np  # noqa: E402
+from bench_tissue_kernel import format_yardstick, lagrange1d_vs_c, tissue_vs_c  # noqa: E402
 
+import solver.model as solver_model  # noqa: E402
+import solver.report as solver_report  # noqa: E402
 from solver import parse_spec, simulate  # noqa: E402
-from solver.kernels import contact, penetration, plate, tissue  # noqa: E402
-from solver.kernels.ledger import N_SLOTS  # noqa: E402
-from solver.model import build_shot, run_shot  # noqa: E402
-from solver.spec import expand  # noqa: E402
-from solver.tissue_mesh import new_tissue_state  # noqa: E402
+from solver.outputs import attenuation, bfd, fits, peaks, risk, stages, vc_local  # noqa: E402
 
 SPEC = ROOT / "examples" / "paper_b1.json"
+
+# figure -> ((limit, "must" or "goal"), ...): what the solver is held to (seconds, ns, ratio)
+MUSTS_AND_GOALS = {
+    "simulate_s": ((0.6, "must"), (0.3, "goal")),
+    "outputs_s": ((0.05, "goal"),),
+    "tissue_ns": ((40.0, "goal"),),
+    "tissue_ratio_c": ((1.5, "must"),),
+    "mesh05_s": ((1.5, "goal"),),
+    "cold_first_result_s": ((20.0, "goal"),),
+}
 
 
 def _spec(mesh_scale: float = 1.0):
@@ -46,88 +65,208 @@ def _spec(mesh_scale: float = 1.0):
     return parse_spec(data)
 
 
-def _median_time(fn, repeats: int) -> tuple[float, object]:
-    times, out = [], None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), out
+class _Timer:
+    """Wraps module functions to add up the wall time spent in them (and keep the last
+    arguments and result), so that one ``simulate`` is split into its parts."""
+
+    def __init__(self, targets: dict[str, tuple[Any, str]]):
+        self.targets = {k: v for k, v in targets.items() if hasattr(v[0], v[1])}
+        self.spent = dict.fromkeys(self.targets, 0.0)
+        self.last: dict[str, tuple[tuple, dict, Any]] = {}
+
+    def __enter__(self) -> _Timer:
+        self.saved = {k: getattr(m, a) for k, (m, a) in self.targets.items()}
+        for key, (module, attr) in self.targets.items():
+            setattr(module, attr, self._wrap(key, self.saved[key]))
+        return self
+
+    def _wrap(self, key: str, fn: Callable) -> Callable:
+        def timed(*args, **kwargs):
+            t = time.perf_counter()
+            out = fn(*args, **kwargs)
+            self.spent[key] += time.perf_counter() - t
+            self.last[key] = (args, kwargs, out)
+            return out
+
+        return timed
+
+    def __exit__(self, *exc) -> None:
+        for key, (module, attr) in self.targets.items():
+            setattr(module, attr, self.saved[key])
 
 
-def case_figures(mesh_scale: float, repeats: int) -> dict:
-    spec = _spec(mesh_scale)
-    simulate(spec)  # warm
-    wall, result = _median_time(lambda: simulate(spec), repeats)
-    e = expand(spec)
-    shot = {"velocity_m_s": 872.1, "obliquity_deg": 7.2}
-
-    def loop_only():
-        model = build_shot(e, shot)
-        return model, run_shot(model, e["solver"])
-
-    loop, (model, raw) = _median_time(loop_only, repeats)
-    prov = result.summary["provenance"]
+def _parts() -> dict[str, tuple[Any, str]]:
     return {
-        "mesh_scale": mesh_scale,
-        "simulate_wall_s": wall,
-        "time_loop_s": loop,
-        "steps": raw["steps"],
-        "dt_first_us": raw["dt_first_s"] * 1e6,
-        "tissue_elements": model.n_elements,
-        "element_cycles": prov["element_cycles"],
-        "ns_per_element_cycle": loop / prov["element_cycles"] * 1e9,
-        "model": model,
+        "setup": (solver_model, "build_shot"),
+        "histories": (solver_report, "shot_histories"),
+        "summary": (solver_report, "shot_summary"),
     }
 
 
-def subsystem_figures(model, repeats: int = 200) -> dict:
-    """ns per element-cycle of each kernel, timed alone on the case's arrays (first state)."""
-    st = new_tissue_state(model.tx0, model.tconn)
-    tx = model.tx0 + 1e-6
-    tv = np.full_like(tx, 0.1)
-    tf = np.zeros_like(tx)
-    led = np.zeros(N_SLOTS)
-    p = model.plate
-    pf = np.zeros((p.n_nodes, 2))
-    pm = np.zeros(p.n_nodes)
-    pv = np.full((p.n_nodes, 2), 0.1)
-    seg = p.seg_state.copy()
-    seg_out = np.zeros((p.n_nodes - 1, plate.N_SEG_OUT))
-    args_t = (tx, tv, model.tconn, model.tmat, model.tmat_table, st["stress"], st["hist"], st["hg"],
-              1.5, 0.06, 0.1, 1e-8, tf, led, st["elem_pressure"], st["elem_vm"], st["status"])  # fmt: skip
-    args_p = (p.r0, model.px, np.zeros(p.n_nodes), pv, np.zeros(p.n_nodes), seg, p.params, 1e-8,
-              pf, pm, led, seg_out)  # fmt: skip
-    args_c = (model.px, pv, pf, model.half_thickness, tx, tv, tf, model.surf, model.kc,
-              model.cc, model.gap0, 1e-8, led, 4, np.zeros(1))  # fmt: skip
-    proj = model.proj.copy()
-    args_r = (proj, model.proj_params, 10.0, 0.1, 1e-8, led)
+def case_figures(mesh_scale: float, repeats: int) -> dict[str, Any]:
+    """simulate's wall time and its parts, medians of ``repeats`` warm runs."""
+    spec = _spec(mesh_scale)
+    simulate(spec)  # warm (compile or load the kernels)
+    rows = []
+    for _ in range(repeats):
+        with _Timer(_parts()) as timer:
+            t = time.perf_counter()
+            result = simulate(spec)
+            wall = time.perf_counter() - t
+        outputs = timer.spent.get("histories", 0.0) + timer.spent.get("summary", 0.0)
+        setup = timer.spent.get("setup", 0.0)
+        rows.append((wall, setup, outputs, wall - setup - outputs))
+    prov = result.summary["provenance"]
+    wall, setup, outputs, loop = (statistics.median(r[k] for r in rows) for k in range(4))
+    return {
+        "mesh_scale": mesh_scale,
+        "simulate_s": wall,
+        "setup_s": setup,
+        "outputs_s": outputs,
+        "time_loop_s": loop,
+        "steps": prov["steps"],
+        "tissue_elements": prov["tissue_elements"],
+        "element_cycles": prov["element_cycles"],
+        "ns_per_element_cycle": loop / prov["element_cycles"] * 1e9,
+        "timer": timer,
+    }
+
+
+def output_figures(timer: _Timer, repeats: int) -> dict[str, float]:
+    """Each output of the paper's case alone on its histories (ms, medians)."""
+    if "histories" not in timer.last:
+        return {}
+    hist = timer.last["histories"][2]
+    t_us = stages.sample_times_us(hist.t0_s, hist.dt_s, hist.n)
+    ch = {k: np.asarray(v, dtype=float) for k, v in hist.channels.items()}
+    windows = stages.stage_windows_us(float(t_us[-1]))
+    d0 = getattr(timer.last["histories"][0][0], "d0_mm", None)
+    cfc = getattr(timer.last["histories"][0][0], "vc_filter_cfc", None)
+    parts: dict[str, Callable[[], Any]] = {
+        "histories (channels, VC(t))": lambda: solver_report.shot_histories(
+            *timer.last["histories"][0]
+        ),
+        "peaks": lambda: peaks.all_peaks(t_us, ch, hist.units),
+        "fits": lambda: fits.fit_channels(t_us, ch, windows),
+        "attenuation": lambda: attenuation.attenuation_summary(ch),
+        "bfd": lambda: bfd.bfd_summary(t_us, ch, setup="am50_right_anterior"),
+        "vc_local + risk": lambda: vc_local.vc_local_summary(
+            hist, d0, risk.DEFAULT_RISK_CURVE, cfc
+        ),
+        "stages": lambda: stages.stages_summary(windows),
+        "shot_summary (all)": lambda: solver_report.shot_summary(*timer.last["summary"][0]),
+    }
     out = {}
-    for name, fn, args, count in (
-        ("tissue", tissue.tissue_forces, args_t, model.n_elements),
-        ("laminate", plate.plate_forces, args_p, p.n_nodes - 1),
-        ("contact", contact.contact_forces, args_c, len(model.surf)),
-        ("rod", penetration.penetration_step, args_r, 1),
-    ):
-        fn(*args)
-        t = time.perf_counter()
+    for name, fn in parts.items():
+        times = []
         for _ in range(repeats):
+            t = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t)
+        out[name] = 1e3 * statistics.median(times)
+    return out
+
+
+def subsystem_figures(repeats: int = 200) -> dict[str, dict[str, Any]] | str:
+    """ns per unit-cycle of each kernel alone on the paper case's arrays (initial state with a
+    small uniform motion); a string saying why when the states cannot be built."""
+    try:
+        from solver.kernels import contact, penetration, plate, tissue
+        from solver.kernels.ledger import CONTACT
+
+        spec = _spec(1.0)
+        expanded = solver_model.expand(spec)
+        model = solver_model.build_shot(expanded, expanded.shot_list()[0])
+        s = expanded.solver
+        states = solver_model.shot_states(model, s, 2, s.output_interval_us * 1e-6)
+        projectile, laminate, contact_s, body = states[0], states[1], states[2], states[3]
+    except Exception as exc:  # the lead's refactor may move these: say so, do not fail
+        return f"not measured ({type(exc).__name__}: {exc})"
+    dt = 1e-8
+    led = np.zeros_like(states[5].slots)
+    bx = body.position + 1e-6
+    bv = np.full_like(bx, 0.1)
+    lv = np.full_like(laminate.velocity, 0.1)
+    cases: dict[str, tuple[Callable[..., Any], int, tuple]] = {
+        "tissue": (tissue.tissue_forces, model.n_elements, (
+            bx, bv, body.connectivity, body.material, body.material_table, body.stress.copy(),
+            body.history.copy(), body.hourglass.copy(), body.bulk_q1, body.bulk_q2,
+            body.hourglass_coefficient, dt, body.force.copy(), led, body.pressure.copy(),
+            body.von_mises.copy(), body.status.copy())),
+        "laminate": (plate.plate_forces, laminate.position.shape[0] - 1, (
+            laminate.reference_radius, laminate.position, laminate.rotation, lv,
+            laminate.rotation_rate, laminate.segment_state.copy(), laminate.params, dt,
+            laminate.force.copy(), laminate.moment.copy(), led, laminate.segment_output.copy())),
+        "contact": (contact.contact_forces, len(contact_s.surface_nodes), (
+            laminate.position, lv, laminate.force.copy(), laminate.half_thickness, bx, bv,
+            body.force.copy(), contact_s.surface_nodes, contact_s.stiffness, contact_s.damping,
+            contact_s.gap, dt, led, CONTACT, contact_s.potential.copy())),
+        "rod": (penetration.penetration_step, 1, (
+            projectile.state.copy(), projectile.params, 10.0, 0.1, dt, led)),
+    }  # fmt: skip
+    out: dict[str, dict[str, Any]] = {}
+    for name, (fn, units, args) in cases.items():
+        try:
             fn(*args)
-        dt = (time.perf_counter() - t) / repeats
+            t = time.perf_counter()
+            for _ in range(repeats):
+                fn(*args)
+            per_call = (time.perf_counter() - t) / repeats
+        except Exception as exc:
+            out[name] = {"error": f"{type(exc).__name__}: {exc}"}
+            continue
         out[name] = {
-            "units": count,
-            "ns_per_unit_cycle": dt / max(count, 1) * 1e9,
-            "us_per_call": dt * 1e6,
+            "units": units,
+            "ns_per_unit_cycle": per_call / max(units, 1) * 1e9,
+            "us_per_step": per_call * 1e6,
         }
     return out
 
 
-def fresh_process(code: str, env: dict) -> tuple[float, str]:
+def fresh_process(code: str, env: dict) -> tuple[float, dict]:
     t = time.perf_counter()
     res = subprocess.run(
         [sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True, check=True
     )
-    return time.perf_counter() - t, res.stdout.strip()
+    return time.perf_counter() - t, json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def start_up_figures() -> dict[str, float]:
+    """First result with an empty numba cache, then with the cache it filled (fresh
+    processes), and the peak RSS of the second."""
+    run = (
+        "import json,time,resource; t=time.perf_counter(); from solver import parse_spec, "
+        f"simulate; r=simulate(parse_spec(open({str(SPEC)!r}).read())); "
+        "print(json.dumps({'first_result_s': time.perf_counter()-t, "
+        "'max_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss/1024}))"
+    )
+    env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_NUM_THREADS="1")
+    with tempfile.TemporaryDirectory() as cache:
+        cold_env = dict(env, NUMBA_CACHE_DIR=cache)
+        wall_cold, cold = fresh_process(run, cold_env)
+        wall_warm, warm = fresh_process(run, cold_env)
+    return {
+        "cold_first_result_s": cold["first_result_s"],
+        "cold_process_s": wall_cold,
+        "warm_first_result_s": warm["first_result_s"],
+        "warm_process_s": wall_warm,
+        "max_rss_mb": warm["max_rss_mb"],
+    }
+
+
+def _against(key: str, value: float) -> str:
+    marks = []
+    for limit, kind in MUSTS_AND_GOALS.get(key, ()):
+        marks.append(f"{kind} <= {limit:g}: {'met' if value <= limit else 'NOT met'}")
+    return f"   [{'; '.join(marks)}]" if marks else ""
+
+
+def _print_case(fig: dict[str, Any], keys: dict[str, str]) -> None:
+    for k, v in fig.items():
+        if k == "timer":
+            continue
+        text = f"{v:.4g}" if isinstance(v, float) else str(v)
+        print(f"  {k:24s} {text}{_against(keys.get(k, ''), v) if isinstance(v, float) else ''}")
 
 
 def main() -> None:
@@ -135,62 +274,49 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
     fig1 = case_figures(1.0, args.repeats)
+    print(f"paper case, mesh_scale 1 (warm numba cache, one thread, medians of {args.repeats}):")
+    _print_case(fig1, {"simulate_s": "simulate_s", "outputs_s": "outputs_s"})
+    print("outputs alone on the case's histories (ms, medians):")
+    for name, ms in output_figures(fig1["timer"], args.repeats).items():
+        print(f"  {name:28s} {ms:8.1f}")
+    subs = subsystem_figures()
+    print("per subsystem (kernel alone on the case's arrays, one call = one step):")
+    if isinstance(subs, str):
+        print(f"  {subs}")
+    else:
+        for name, s in subs.items():
+            if "error" in s:
+                print(f"  {name:10s} not measured ({s['error']})")
+                continue
+            mark = _against("tissue_ns", s["ns_per_unit_cycle"]) if name == "tissue" else ""
+            print(
+                f"  {name:10s} {s['units']:6d} units {s['ns_per_unit_cycle']:9.1f} ns/unit-cycle"
+                f" {s['us_per_step']:8.1f} us/step{mark}"
+            )
     fig05 = case_figures(0.5, max(1, args.repeats // 2))
-    subs = subsystem_figures(fig1.pop("model"))
-    fig05.pop("model")
-    print("paper case, mesh_scale 1 (warm numba cache, one thread):")
-    for k, v in fig1.items():
-        print(f"  {k:24s} {v:.4g}" if isinstance(v, float) else f"  {k:24s} {v}")
-    print("per subsystem (kernel alone, one call = one step):")
-    for name, s in subs.items():
-        print(
-            f"  {name:10s} {s['units']:6d} units  {s['ns_per_unit_cycle']:9.1f} ns/unit-cycle  {s['us_per_call']:8.1f} us/step"
-        )
     print("paper case, mesh_scale 0.5:")
-    for k, v in fig05.items():
-        print(f"  {k:24s} {v:.4g}" if isinstance(v, float) else f"  {k:24s} {v}")
-    ratio = fig1["dt_first_us"] / fig05["dt_first_us"]
+    _print_case(fig05, {"simulate_s": "mesh05_s"})
+    print(f"  time ratio 0.5/1 = {fig05['simulate_s'] / fig1['simulate_s']:.1f}")
+    start = start_up_figures()
+    print("start-up (fresh processes, fresh NUMBA_CACHE_DIR):")
     print(
-        f"  stable step ratio dt(1)/dt(0.5) = {ratio:.2f} (2 = scales with element size; 4 would be dr^2)"
-    )
-    print(f"  time ratio 0.5/1 = {fig05['simulate_wall_s'] / fig1['simulate_wall_s']:.1f}")
-
-    run = (
-        "import json,time,resource; t=time.perf_counter(); from solver import parse_spec, simulate; "
-        f"r=simulate(parse_spec(open({str(SPEC)!r}).read())); "
-        "print(json.dumps({'first_result_s': time.perf_counter()-t, "
-        "'max_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss/1024}))"
-    )
-    start = (
-        "import json,time; t=time.perf_counter(); import solver; solver.warm_up(); "
-        "print(json.dumps({'ready_s': time.perf_counter()-t}))"
-    )
-    env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_NUM_THREADS="1")
-    with tempfile.TemporaryDirectory() as cache:
-        cold_env = dict(env, NUMBA_CACHE_DIR=cache)
-        wall_cold, out_cold = fresh_process(run, cold_env)
-        wall_cached, out_cached = fresh_process(run, cold_env)
-        _, out_ready = fresh_process(start, cold_env)
-    cold, cached = json.loads(out_cold), json.loads(out_cached)
-    print("start-up (fresh processes):")
-    print(
-        f"  cached start (import + warm_up, kernels ready): {json.loads(out_ready)['ready_s']:.2f} s"
+        f"  empty numba cache: first result after {start['cold_first_result_s']:.1f} s "
+        f"(process {start['cold_process_s']:.1f} s)"
+        f"{_against('cold_first_result_s', start['cold_first_result_s'])}"
     )
     print(
-        f"  empty numba cache: first result after {cold['first_result_s']:.1f} s (process {wall_cold:.1f} s)"
+        f"  warm numba cache:  first result after {start['warm_first_result_s']:.2f} s "
+        f"(process {start['warm_process_s']:.1f} s)"
     )
-    print(
-        f"  cached:            first result after {cached['first_result_s']:.2f} s (process {wall_cached:.1f} s)"
-    )
-    print(f"  peak memory of a paper-case process: {cached['max_rss_mb']:.0f} MB RSS")
-
-    bench_c = ROOT / "benchmarks" / "bench_tissue_kernel.py"
-    if bench_c.exists():
-        print("tissue kernel against C (benchmarks/bench_tissue_kernel.py):")
-        res = subprocess.run(
-            [sys.executable, str(bench_c)], env=env, cwd=ROOT, capture_output=True, text=True
-        )
-        print("  " + (res.stdout.strip() or res.stderr.strip()).replace("\n", "\n  "))
+    print(f"  peak memory of a paper-case process: {start['max_rss_mb']:.0f} MB RSS")
+    print("C yardsticks (numba against cc -O3 -march=native, benchmarks/c_kernel):")
+    t = tissue_vs_c()
+    line = format_yardstick(f"tissue kernel ({t['elements']} elastic elements)", t)
+    print(f"  {line}{_against('tissue_ratio_c', t['ratio']) if 'ratio' in t else ''}")
+    if "max_force_difference" in t:
+        print(f"    forces after one call: max relative difference {t['max_force_difference']:.1e}")
+    ll = lagrange1d_vs_c()
+    print("  " + format_yardstick(f"1D Lagrangian floor ({ll['elements']} elements)", ll))
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@
  * M_hg = 2 G + hg_bulk K_t; energies booked in ledger[1..3] as in the numba kernel.
  * Arrays are C-contiguous float64 (int64 for conn); hist has n_hist columns with the
  * reference volume in column 0 and the elastic deviator in columns 5..8.
- * Build: cc -O2 -shared -fPIC tissue_elastic.c -o libtissue_elastic.so -lm
+ * Build: cc -O3 -march=native -ffp-contract=off -shared -fPIC tissue_elastic.c -o libtissue_elastic.so -lm
  */
 #include <math.h>
 #include <stdint.h>
