@@ -1,4 +1,4 @@
-"""Regression on the paper's table (issue 4): the calibrated presets against paper_targets.json.
+"""Regression on the paper's table: the calibrated presets against paper_targets.json.
 
 The three shipped set-ups (``solver/data/paper_specs``) run once per module. Rows the
 calibration brings inside their bands must stay inside them. Rows no parameter set inside the
@@ -16,13 +16,13 @@ from solver.outputs.paper_compare import compare_with_paper
 from solver.paper import paper_summaries
 
 INSIDE_BANDS = ("bfd_peak_mm", "bfd_time_to_peak_us")
-# The armour stage of tools/calibrate.py is written (seed 1, 2026-12-18: projectile, strike face
-# and laminate; the records are in the preset files): the insert alone peaks at 45.0 mm at
-# 1176 us and springs back, on both meshes. The filling and tissue stages ran (2026-12-20) and
-# their best values were not taken (no row into band; the records say so), so those entries
-# keep their values. These are the other rows' numbers with those presets: the value and the
-# absolute floor of its tolerance. docs/PAPER.md says which mechanism keeps each one out of its
-# band, and what the ranges can reach (tools/calibrate.py reach).
+# The armour stage of tools/calibrate.py is written (projectile, strike face and laminate; the
+# records are in the preset files): the insert alone peaks at 45.0 mm at 1176 us and springs back,
+# on both meshes. The filling and tissue stages ran and their best values were not taken (no row
+# into band; the records say so), so those entries keep their values. These are the other rows'
+# numbers with those presets: the value and the absolute floor of its tolerance. docs/PAPER.md says
+# which mechanism keeps each one out of its band, and what the ranges can reach (tools/calibrate.py
+# reach).
 BEST_FIT: dict[str, tuple[float, float]] = {
     "filling_indentation_mm": (44.19, 5.0),
     "vc_local_max_m_s": (20.37, 0.5),

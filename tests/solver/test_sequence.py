@@ -1,4 +1,4 @@
-"""Shot sequences (issue 7): what one shot leaves for the next, summaries, the group table."""
+"""Shot sequences: what one shot leaves for the next, summaries, the group table."""
 
 from __future__ import annotations
 

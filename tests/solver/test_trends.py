@@ -1,4 +1,4 @@
-"""Trends on the paper's case (issue 2): the model must move the way the physics says.
+"""Trends on the paper's case: the model must move the way the physics says.
 
 Each comparison changes one thing of ``paper_b1.json`` and compares peaks of the histories.
 """
