@@ -137,6 +137,7 @@ def hidden_inside(effect, item, hidden) -> bool:
 FAST = {"t_end_us": 400.0, "output_interval_us": 1.0}
 
 
+@pytest.mark.slow
 def test_sequence_plumbing_merges_shots_and_asks_every_shot():
     spec = sequence_spec(2.0, shots=SHOTS_MM[:2], solver=FAST)
     single = parse_spec(json.loads((EXAMPLES / "paper_b1.json").read_text()))

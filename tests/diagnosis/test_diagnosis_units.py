@@ -145,6 +145,7 @@ def test_a_solve_that_blows_up_is_a_bad_point_not_a_failed_diagnosis():
         diagnose(fast_spec(), measurement, **kwargs, solve=broken_baseline)
 
 
+@pytest.mark.slow
 def test_a_fit_pruned_at_off_is_reported_from_its_best_solved_point():
     """Both candidates fitted; the gap's line points above 5 mm blow up, so its fit is still at
     off when the pad's lead prunes it: it is reported from the best point it solved, with its

@@ -67,7 +67,10 @@ def test_the_comparison_catches_a_moved_number():
     assert history_mismatches([shot], [{"channels": {"bfd": [0.0, 1.0, 2.0 + 1e-8]}}])
 
 
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize(
+    "case",
+    [pytest.param(c, marks=pytest.mark.slow) if c == "five_shot_group" else c for c in CASES],
+)
 def test_case_matches_its_stored_reference(case):
     stored = _reference()[case]
     fresh = run_case(CASES[case])

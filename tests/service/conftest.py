@@ -1,5 +1,8 @@
 """Fixtures for the service tests: each test runs on SQLite and on PostgreSQL.
 
+The PostgreSQL runs are also marked ``slow``: the fast loop (``pytest -m "not slow"``) runs the
+service tests on SQLite only, ``make test`` on both.
+
 PostgreSQL: ``BABT_TEST_POSTGRES_URL`` names a database to use (``.ci/run`` creates a fresh one
 per run); without it a fresh database is made on 127.0.0.1:5432 and dropped at the end. When the
 server cannot be reached the PostgreSQL tests are skipped, and the run says so loudly.
@@ -37,7 +40,9 @@ def pytest_terminal_summary(terminalreporter: Any) -> None:
         terminalreporter.write_line(f"service tests ran on SQLite and on {pg_state['url']}")
 
 
-@pytest.fixture(params=["sqlite", pytest.param("postgres", marks=pytest.mark.postgres)])
+@pytest.fixture(
+    params=["sqlite", pytest.param("postgres", marks=[pytest.mark.postgres, pytest.mark.slow])]
+)
 def database_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
     """A database at the head migration, empty, for one test."""
     if request.param == "sqlite":

@@ -16,6 +16,8 @@ import pytest
 import sqlalchemy as sa
 from svc_helpers import ROOT, auth, wait_for
 
+pytestmark = pytest.mark.slow  # worker processes and real solves
+
 PAPER_B1 = json.loads((ROOT / "examples" / "paper_b1.json").read_text())
 SHORT = copy.deepcopy(PAPER_B1)
 SHORT["solver"].update(t_end_us=200, mesh_scale=2)

@@ -9,8 +9,11 @@ from __future__ import annotations
 import copy
 from typing import Any
 
+import pytest
 from svc_helpers import auth
 from test_comparisons_e2e import PAPER_B1, PNG, post_diagnosis, wait_done
+
+pytestmark = pytest.mark.slow  # worker processes and real solves
 
 SEQUENCE = copy.deepcopy(PAPER_B1)
 SEQUENCE["solver"].update(t_end_us=200, mesh_scale=2)

@@ -22,6 +22,7 @@ import pytest
 from svc_helpers import ROOT, extra_pg_database, wait_for, worker_env
 
 pytestmark = [
+    pytest.mark.slow,
     pytest.mark.timeout(600),
     pytest.mark.skipif(
         importlib.util.find_spec("solver.model") is None, reason="solver.model is not there yet"

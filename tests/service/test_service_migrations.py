@@ -90,6 +90,7 @@ def test_downgrade_and_upgrade_round_trip(settings: Settings) -> None:
         db.dispose()
 
 
+@pytest.mark.slow  # starts serve and worker processes
 def test_a_newer_schema_is_refused(settings: Settings) -> None:
     from fastapi.testclient import TestClient
 

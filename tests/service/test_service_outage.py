@@ -21,7 +21,7 @@ from service.tenants.service import create_api_key
 ROOT = Path(__file__).resolve().parents[2]
 PAPER_B1 = json.loads((ROOT / "examples" / "paper_b1.json").read_text())
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
 
 @pytest.fixture

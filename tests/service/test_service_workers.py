@@ -19,7 +19,7 @@ from service.db import Database
 from service.engine import queue
 from service.engine.models import Job, Result
 
-pytestmark = pytest.mark.timeout(300)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
 
 def submit(db: Database, tenant_id: int, kind: str = "test.sleep", **payload: object) -> str:

@@ -9,7 +9,10 @@ import json
 from typing import Any
 
 import numpy as np
+import pytest
 from svc_helpers import ROOT, auth, wait_for
+
+pytestmark = pytest.mark.slow  # worker processes and real solves
 
 SHORT = json.loads((ROOT / "examples" / "paper_b1.json").read_text())
 SHORT["solver"].update(t_end_us=200, mesh_scale=2)

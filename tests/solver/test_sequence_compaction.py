@@ -1,9 +1,9 @@
-"""The compaction effect on the paper's five-shot example (issue 7).
+"""The compaction effect on the paper's five-shot example.
 
 The mechanism is what is tested: compaction acts only through earlier hits (shot 1 is the
 baseline), its permanent set recesses the body's surface under earlier impact points and takes
 load off the right-lung sensor, its stiffening alone makes tissue transmit more. The trend its
-calibrated defaults give (tools/calibrate_compaction.py) is reported in the issue-7 note.
+calibrated defaults give (tools/calibrate_compaction.py) is in solver/data/compaction_defaults.json.
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 
 from solver import parse_spec, simulate
+
+pytestmark = pytest.mark.slow  # the five-shot group solved three ways
 
 SEQUENCE = Path(__file__).resolve().parents[2] / "examples" / "paper_b1_five_shots.json"
 

@@ -56,6 +56,7 @@ def _reference(ref, cmp):
     }
 
 
+@pytest.mark.slow
 def test_matches_the_reference_on_24_pairs():
     worst = 0.0
     for ref, cmp in _pairs():

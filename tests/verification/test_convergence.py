@@ -2,7 +2,7 @@
 
 BFD peak and the muscle layer's maximum compression change by under 2 %. VClocal,max is
 reported beside them (it is a product of a derivative and a small compression, and does not
-yet converge to 2 %: see the issue-2 note).
+yet converge to 2 %: docs/SOLVER.md, known limits).
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ from pathlib import Path
 import pytest
 
 from solver import parse_spec, simulate
+
+pytestmark = pytest.mark.slow  # the paper case at mesh_scale 0.5
 
 SPEC = Path(__file__).resolve().parents[2] / "examples" / "paper_b1.json"
 
