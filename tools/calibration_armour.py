@@ -18,8 +18,8 @@ bands on both meshes (``readings_in_bands``) must keep the paper's thorax mesh-c
 peak and maximum compression within 2 % between mesh 1 and 0.5, ``thorax_converges``) and
 keep the shipped five-shot group running (``sequence_runs``); when none of the first
 ``ARMOUR_TRIES`` does, ``--write`` writes nothing. Constraints (penalties): the effective
-membrane modulus stays in its 0.5-5 GPa range (PHYSICS.md 6), and the draw-in flow stress
-stays below the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from draw-in slip
+membrane modulus stays in its 0.5-5 GPa range (``MEMBRANE_MODULUS_RANGE``), and the draw-in
+flow stress stays below the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from draw-in slip
 and not from broken plies (a failure-driven optimum of the free-standing case alone gave a
 68 mm thorax BFD and an inverted thickness trend). The thorax BFD and the thickness and speed
 trends are checked afterwards (``check``).
@@ -54,7 +54,7 @@ from solver.plate_mesh import effective_membrane_modulus
 BFD_RANGE_READING_MM = float(TARGETS["bfd"]["normalising_value_mm_derived"])
 BFD_TARGET_MM = 45.0  # the mean-normalised reading, its low end (module docstring)
 BFD_TIME_US = float(TARGETS["bfd"]["time_to_peak_us_test"])
-MEMBRANE_MODULUS_RANGE = (0.5e9, 5.0e9)  # PHYSICS.md 6, derived from E1 and G12
+MEMBRANE_MODULUS_RANGE = (0.5e9, 5.0e9)  # E_m from E1 and G12 over their preset ranges
 ARMOUR_POP = 15
 # the free-standing search runs past the spec's 1600 us, so that a plateau still rising at the
 # window's end is not taken for a peak: the peak must be the maximum over 3 ms and the BFD
@@ -64,7 +64,7 @@ PEAK_DROP = 0.05
 PEAK_DROP_US = 500.0
 ARMOUR_TRIES = 24  # armour candidates tried against the thorax's mesh convergence, best first
 # a candidate is tried only when both meshes put the peak and its time inside the paper's
-# bands (paper_targets.json bfd, PHYSICS.md 2.2): the bands are what the table asks for; the
+# bands (paper_targets.json bfd): the bands are what the table asks for; the
 # misfit's 45 mm / 1100 us only orders the candidates
 PEAK_BAND_MM = tuple(float(x) for x in TARGETS["bfd"]["peak_band_mm"])
 TIME_BAND_US = BFD_TIME_BAND_US  # the paper table's band (solver/outputs/paper_compare.py)
