@@ -19,8 +19,8 @@ peak and maximum compression within 2 % between mesh 1 and 0.5, ``thorax_converg
 keep the shipped five-shot group running (``sequence_runs``); when none of the first
 ``ARMOUR_TRIES`` does, ``--write`` writes nothing. Constraints (penalties): the effective
 membrane modulus stays in its 0.5-5 GPa range (``MEMBRANE_MODULUS_RANGE``), and the draw-in
-flow stress stays below the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from draw-in slip
-and not from broken plies (a failure-driven optimum of the free-standing case alone gave a
+flow stress stays below the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from
+draw-in slip and not from broken plies (a failure-driven optimum of the free-standing case alone gave a
 68 mm thorax BFD and an inverted thickness trend). The thorax BFD and the thickness and speed
 trends are checked afterwards (``check``).
 """
