@@ -1,28 +1,28 @@
 """Stage 1 of the calibration (``tools/calibrate.py``), ``armour``: projectile, strike face and
 laminate (Y_p, residual rod fraction, the rod interface's momentum flux factor c_f, conoid
-angle, crack speed, draw-in flow stress, bending factor, G12, E1 = E2, G13, failure strain) against
-the insert-alone BFD: peak 45 mm, time to peak 1100 us (test). BFD reading: we calibrate to
-the mean-normalised one, at its low end (45 of 45-55 mm). The range-normalised reading
-(0.427 mm / 1.15 % = 37.1 mm) sits on the band's lower edge, and with draw-in slip (no ply
-failure) and the timing the search reaches it only at 37.2 mm or below the band (37.2 mm at
-1166 us; 33.6 mm at 1153 us), while 45 mm at 1058 us is reached cleanly; the filling
-indentation (about 60 mm) also points to the larger reading. The free-standing case is solved at mesh_scale 1 and 0.5 and both must
-meet the targets (``FINE_MESH``): the peak sits on a plateau, and an optimum found on one
-mesh only moved its time to peak 1059 -> 665 us on the finer one. The search starts from
-the stored values (``x0``). The free-standing runs go to 3 ms and the peak must be the
-maximum there with the BFD falling by 5 % within 500 us after it (``free_standing_peak``):
-with the draw-in flow stress at its 5 MPa bound the BFD still rises at 3 ms, its hinge
-crossing the insert at about sqrt(T / m_areal) = 37 m/s, and a wiggle on that plateau can pass
-for a peak. The final population's candidates, best first, that meet both
-bands on both meshes (``readings_in_bands``) must keep the paper's thorax mesh-converged (BFD
-peak and maximum compression within 2 % between mesh 1 and 0.5, ``thorax_converges``) and
-keep the shipped five-shot group running (``sequence_runs``); when none of the first
+angle, crack speed, draw-in flow stress, bending factor, G12, E1 = E2, G13, failure strain)
+against the insert-alone BFD: peak 45 mm, time to peak 1100 us (test). BFD reading: we
+calibrate to the mean-normalised one, at its low end (45 of 45-55 mm). The range-normalised
+reading (0.427 mm / 1.15 % = 37.1 mm) sits on the band's lower edge, and with draw-in slip
+(no ply failure) and the timing the search reaches it only at 37.2 mm or below the band (37.2
+mm at 1166 us; 33.6 mm at 1153 us), while 45 mm at 1058 us is reached cleanly; the filling
+indentation (about 60 mm) also points to the larger reading. The free-standing case is solved
+at mesh_scale 1 and 0.5 and both must meet the targets (``FINE_MESH``): the peak sits on a
+plateau, and an optimum found on one mesh only moved its time to peak 1059 -> 665 us on the
+finer one. The search starts from the stored values (``x0``). The free-standing runs go to 3
+ms and the peak must be the maximum there with the BFD falling by 5 % within 500 us after it
+(``free_standing_peak``): with the draw-in flow stress at its 5 MPa bound the BFD still rises
+at 3 ms, its hinge crossing the insert at about sqrt(T / m_areal) = 37 m/s, and a wiggle on
+that plateau can pass for a peak. The final population's candidates, best first, that meet
+both bands on both meshes (``readings_in_bands``) must keep the paper's thorax mesh-converged
+(BFD peak and maximum compression within 2 % between mesh 1 and 0.5, ``thorax_converges``)
+and keep the shipped five-shot group running (``sequence_runs``); when none of the first
 ``ARMOUR_TRIES`` does, ``--write`` writes nothing. Constraints (penalties): the effective
 membrane modulus stays in its 0.5-5 GPa range (``MEMBRANE_MODULUS_RANGE``), and the draw-in
 flow stress stays below the tensile ply-failure stress ``e_f E_m`` so that the BFD comes from
-draw-in slip and not from broken plies (a failure-driven optimum of the free-standing case alone gave a
-68 mm thorax BFD and an inverted thickness trend). The thorax BFD and the thickness and speed
-trends are checked afterwards (``check``).
+draw-in slip and not from broken plies (a failure-driven optimum of the free-standing case
+alone gave a 68 mm thorax BFD and an inverted thickness trend). The thorax BFD and the
+thickness and speed trends are checked afterwards (``check``).
 """
 
 from __future__ import annotations
