@@ -37,7 +37,11 @@ def first_peak_index(y: np.ndarray, fraction: float = FIRST_PEAK_FRACTION) -> in
     y = np.asarray(y, dtype=float)
     if y.size == 0 or not np.all(np.isfinite(y)):
         return None
-    y_max = float(np.max(y))
+    return _first_peak(y, float(np.max(y)), fraction)
+
+
+def _first_peak(y: np.ndarray, y_max: float, fraction: float) -> int | None:
+    """:func:`first_peak_index` of a finite, non-empty y whose maximum is ``y_max``."""
     if not y_max > 0.0:
         return None
     candidates = local_maxima(y)
@@ -52,10 +56,14 @@ def onset_index(y: np.ndarray, fraction: float = FIRST_PEAK_FRACTION) -> int | N
     y = np.asarray(y, dtype=float)
     if y.size == 0 or not np.all(np.isfinite(y)):
         return None
-    y_max = float(np.max(y))
+    return _onset(y, float(np.max(y)), fraction)
+
+
+def _onset(y: np.ndarray, y_max: float, fraction: float) -> int | None:
+    """:func:`onset_index` of a finite, non-empty y whose maximum is ``y_max``."""
     if not y_max > 0.0:
         return None
-    return int(np.flatnonzero(y > fraction * y_max)[0])
+    return int(np.argmax(y > fraction * y_max))
 
 
 def channel_peaks(t_us: np.ndarray, y: np.ndarray, unit: str) -> dict[str, Any]:
@@ -85,11 +93,12 @@ def channel_peaks(t_us: np.ndarray, y: np.ndarray, unit: str) -> dict[str, Any]:
         min=finite_or_none(y[i_min]),
         t_min_us=finite_or_none(t_us[i_min]),
     )
-    i_first = first_peak_index(y)
+    y_max = float(y[i_max])
+    i_first = _first_peak(y, y_max, FIRST_PEAK_FRACTION)
     if i_first is not None:
         out["first_peak"] = finite_or_none(y[i_first])
         out["t_first_peak_us"] = finite_or_none(t_us[i_first])
-    i_on = onset_index(y)
+    i_on = _onset(y, y_max, FIRST_PEAK_FRACTION)
     if i_on is not None:
         out["t_onset_us"] = finite_or_none(t_us[i_on])
     return out
