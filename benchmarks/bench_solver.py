@@ -16,7 +16,10 @@ One run prints (medians of N warm runs in one process, one numba thread):
 - two C yardsticks (``bench_tissue_kernel.py``): the tissue kernel against its C version and
   the 1D Lagrangian floor, each with the ratio numba / C.
 
-The machine may be shared: compare medians and ratios measured in one run.
+Wall time is given for ``simulate`` and the start-up; every other figure is CPU time of this
+single-threaded process (``time.process_time``), which leaves out the time spent waiting for a
+core and so estimates the wall time on an idle machine. The machine may be shared: compare
+medians and ratios measured in one run.
 """
 
 from __future__ import annotations
@@ -47,6 +50,9 @@ from solver import parse_spec, simulate  # noqa: E402
 from solver.outputs import attenuation, bfd, fits, peaks, risk, stages, vc_local  # noqa: E402
 
 SPEC = ROOT / "examples" / "paper_b1.json"
+# CPU time of this (single-threaded) process: on a shared machine it leaves out the time the
+# process waited for a core, so it estimates the wall time on an idle one
+CLOCK = time.process_time
 
 # figure -> ((limit, "must" or "goal"), ...): what the solver is held to (seconds, ns, ratio)
 MUSTS_AND_GOALS = {
@@ -82,9 +88,9 @@ class _Timer:
 
     def _wrap(self, key: str, fn: Callable) -> Callable:
         def timed(*args, **kwargs):
-            t = time.perf_counter()
+            t = CLOCK()
             out = fn(*args, **kwargs)
-            self.spent[key] += time.perf_counter() - t
+            self.spent[key] += CLOCK() - t
             self.last[key] = (args, kwargs, out)
             return out
 
@@ -110,24 +116,25 @@ def case_figures(mesh_scale: float, repeats: int) -> dict[str, Any]:
     rows = []
     for _ in range(repeats):
         with _Timer(_parts()) as timer:
-            t = time.perf_counter()
+            t, c = time.perf_counter(), CLOCK()
             result = simulate(spec)
-            wall = time.perf_counter() - t
+            wall, cpu = time.perf_counter() - t, CLOCK() - c
         outputs = timer.spent.get("histories", 0.0) + timer.spent.get("summary", 0.0)
         setup = timer.spent.get("setup", 0.0)
-        rows.append((wall, setup, outputs, wall - setup - outputs))
+        rows.append((wall, cpu, setup, outputs, cpu - setup - outputs))
     prov = result.summary["provenance"]
-    wall, setup, outputs, loop = (statistics.median(r[k] for r in rows) for k in range(4))
+    wall, cpu, setup, outputs, loop = (statistics.median(r[k] for r in rows) for k in range(5))
     return {
         "mesh_scale": mesh_scale,
         "simulate_s": wall,
-        "setup_s": setup,
-        "outputs_s": outputs,
-        "time_loop_s": loop,
+        "simulate_cpu_s": cpu,
+        "setup_cpu_s": setup,
+        "outputs_cpu_s": outputs,
+        "time_loop_cpu_s": loop,
         "steps": prov["steps"],
         "tissue_elements": prov["tissue_elements"],
         "element_cycles": prov["element_cycles"],
-        "ns_per_element_cycle": loop / prov["element_cycles"] * 1e9,
+        "loop_ns_per_element_cycle": loop / prov["element_cycles"] * 1e9,
         "timer": timer,
     }
 
@@ -160,9 +167,9 @@ def output_figures(timer: _Timer, repeats: int) -> dict[str, float]:
     for name, fn in parts.items():
         times = []
         for _ in range(repeats):
-            t = time.perf_counter()
+            t = CLOCK()
             fn()
-            times.append(time.perf_counter() - t)
+            times.append(CLOCK() - t)
         out[name] = 1e3 * statistics.median(times)
     return out
 
@@ -208,10 +215,10 @@ def subsystem_figures(repeats: int = 200) -> dict[str, dict[str, Any]] | str:
     for name, (fn, units, args) in cases.items():
         try:
             fn(*args)
-            t = time.perf_counter()
+            t = CLOCK()
             for _ in range(repeats):
                 fn(*args)
-            per_call = (time.perf_counter() - t) / repeats
+            per_call = (CLOCK() - t) / repeats
         except Exception as exc:
             out[name] = {"error": f"{type(exc).__name__}: {exc}"}
             continue
@@ -237,7 +244,7 @@ def start_up_figures() -> dict[str, float]:
     run = (
         "import json,time,resource; t=time.perf_counter(); from solver import parse_spec, "
         f"simulate; r=simulate(parse_spec(open({str(SPEC)!r}).read())); "
-        "print(json.dumps({'first_result_s': time.perf_counter()-t, "
+        "print(json.dumps({'first_result_s': time.perf_counter()-t, 'cpu_s': time.process_time(), "
         "'max_rss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss/1024}))"
     )
     env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_NUM_THREADS="1")
@@ -247,6 +254,7 @@ def start_up_figures() -> dict[str, float]:
         wall_warm, warm = fresh_process(run, cold_env)
     return {
         "cold_first_result_s": cold["first_result_s"],
+        "cold_cpu_s": cold["cpu_s"],
         "cold_process_s": wall_cold,
         "warm_first_result_s": warm["first_result_s"],
         "warm_process_s": wall_warm,
@@ -275,8 +283,11 @@ def main() -> None:
     args = ap.parse_args()
     fig1 = case_figures(1.0, args.repeats)
     print(f"paper case, mesh_scale 1 (warm numba cache, one thread, medians of {args.repeats}):")
-    _print_case(fig1, {"simulate_s": "simulate_s", "outputs_s": "outputs_s"})
-    print("outputs alone on the case's histories (ms, medians):")
+    _print_case(
+        fig1,
+        {"simulate_s": "simulate_s", "simulate_cpu_s": "simulate_s", "outputs_cpu_s": "outputs_s"},
+    )
+    print("outputs alone on the case's histories (ms of CPU, medians):")
     for name, ms in output_figures(fig1["timer"], args.repeats).items():
         print(f"  {name:28s} {ms:8.1f}")
     subs = subsystem_figures()
@@ -293,15 +304,20 @@ def main() -> None:
                 f"  {name:10s} {s['units']:6d} units {s['ns_per_unit_cycle']:9.1f} ns/unit-cycle"
                 f" {s['us_per_step']:8.1f} us/step{mark}"
             )
+        kernels = sum(v.get("us_per_step", 0.0) for v in subs.values()) * 1e-6 * fig1["steps"]
+        print(
+            f"  kernels alone x steps: {kernels:.3f} s of the time loop's "
+            f"{fig1['time_loop_cpu_s']:.3f} s CPU (the rest: integrator, recorder, sources, chunks)"
+        )
     fig05 = case_figures(0.5, max(1, args.repeats // 2))
     print("paper case, mesh_scale 0.5:")
-    _print_case(fig05, {"simulate_s": "mesh05_s"})
+    _print_case(fig05, {"simulate_s": "mesh05_s", "simulate_cpu_s": "mesh05_s"})
     print(f"  time ratio 0.5/1 = {fig05['simulate_s'] / fig1['simulate_s']:.1f}")
     start = start_up_figures()
     print("start-up (fresh processes, fresh NUMBA_CACHE_DIR):")
     print(
         f"  empty numba cache: first result after {start['cold_first_result_s']:.1f} s "
-        f"(process {start['cold_process_s']:.1f} s)"
+        f"(process {start['cold_process_s']:.1f} s, {start['cold_cpu_s']:.1f} s CPU)"
         f"{_against('cold_first_result_s', start['cold_first_result_s'])}"
     )
     print(
