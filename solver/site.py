@@ -76,12 +76,14 @@ class SiteGeometry:
             in_band = todo & (b.r_in_m <= r) & (r < b.r_out_m)
             if b is self.bands[-1]:
                 in_band |= todo & (r >= b.r_out_m)
-            out[in_band] = names.index(b.layers[-1].tissue)
             left = in_band.copy()
             for layer in b.layers:
                 in_layer = left & (layer.z_top_m <= z) & (z < layer.z_bottom_m)
-                out[in_layer] = names.index(layer.tissue)
+                if in_layer.any():
+                    out[in_layer] = names.index(layer.tissue)
                 left &= ~in_layer
+            if left.any():
+                out[left] = names.index(b.layers[-1].tissue)
             todo &= ~in_band
         if np.any(todo):
             raise ValueError(f"r = {float(r[todo][0])} m lies outside the body")
