@@ -47,8 +47,9 @@ def tissue_forces(
 ):  # fmt: skip
     """Update all tissue elements to step n+1 and ADD their internal forces to ``f``.
 
-    x (nn, 2) positions at n+1; v (nn, 2) velocities at n+1/2; conn (ne, 4) int64 nodes CCW;
-    mat (ne,) int64 rows of mat_table (nmat, N_COLS); stress (ne, 4) Cauchy rr, zz, tt, rz
+    x (nn, 2) positions at n+1; v (nn, 2) velocities at n+1/2; conn (ne, 4) int64 nodes CCW
+    (non-negative: they index without wraparound); mat (ne,) int64 rows of mat_table
+    (nmat, N_COLS), non-negative; stress (ne, 4) Cauchy rr, zz, tt, rz
     (in: n, out: n+1); hist (ne, N_HIST); hg (ne, 2) hourglass forces Q_r, Q_z; q1, q2 bulk
     viscosity coefficients; hg_coef hourglass stiffness coefficient (0.05-0.15); dt the step
     x_n -> x_{n+1} (0 for the initial force evaluation: no state change, no energy booked);
@@ -64,10 +65,11 @@ def tissue_forces(
     w_q = 0.0
     w_hg = 0.0
     for e in range(ne):
-        n1 = conn[e, 0]
-        n2 = conn[e, 1]
-        n3 = conn[e, 2]
-        n4 = conn[e, 3]
+        # unsigned indices: numba then skips the negative-index wraparound on every access
+        n1 = numba.uint64(conn[e, 0])
+        n2 = numba.uint64(conn[e, 1])
+        n3 = numba.uint64(conn[e, 2])
+        n4 = numba.uint64(conn[e, 3])
         vr1 = v[n1, 0]
         vr2 = v[n2, 0]
         vr3 = v[n3, 0]
@@ -120,7 +122,7 @@ def tissue_forces(
         area = 0.5 * a2
         rbar = 0.25 * (r1 + r2 + r3 + r4)
         vol = rbar * area
-        m = mat[e]
+        m = numba.uint64(mat[e])
         jac = vol / hist[e, H_V0]
         if not (area > 0.0 and jac > 0.0):
             if status[0] == 0:
