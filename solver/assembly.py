@@ -80,6 +80,10 @@ class ShotModel:
     info: dict[str, Any] = field(default_factory=dict)
     # the CFC class D_local is filtered with before VClocal (None: unfiltered, RESULT.md)
     vc_filter_cfc: float | None = None
+    # VClocal's reading (``vc_sampling``): its parameters and the muscle layer's (outer, inner)
+    # node sets with their weights; empty without a thorax
+    vc_reading: dict[str, Any] | None = None
+    vc_node_sets: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     # plugin slot: compiled per-step source terms, each called between steps as
     # term(t, dt, params, px, pv, pf, tx, tv, tf, ledger) and adding forces (per radian) for the
     # next velocity update and its work to ledger[EXTERNAL]; see run_shot

@@ -29,6 +29,7 @@ from .kernels import ledger as lg
 from .kernels import timeloop as tl
 from .kernels.penetration import PS_FORCE, PS_PHASE, PS_WORK
 from .kernels.plate import N_SEG_OUT
+from .outputs.convergence import convergence_report
 from .result import Histories, Result
 from .sensors import block_probes, plate_probes, thorax_probes
 from .spec import ExpandedShot, ExpandedSpec, JobSpec, SolverSettings, expand, spec_sha256
@@ -44,6 +45,7 @@ from .state import (
     new_sources,
 )
 from .tissue_mesh import tangled_elements
+from .vc_sampling import muscle_node_sets, vc_reading, vc_sampler
 
 CHUNK_STEPS = 1000
 ENERGY_GUARD_PCT = 5.0  # a run whose ledger is off by more than this stops [A]
@@ -137,6 +139,12 @@ def build_shot(
         geometry=geom,
         d0_mm=expanded.impact_site.muscle_d0_mm if setup == "thorax" else None,
         vc_filter_cfc=expanded.impact_site.vc_filter_cfc,
+        vc_reading=vc_reading(expanded) if setup == "thorax" else None,
+        vc_node_sets=(
+            muscle_node_sets(geom, tx0, expanded.impact_site.vc_region_radius_mm * 1e-3)
+            if setup == "thorax" and geom is not None
+            else []
+        ),
         info={
             "insert_curvature_radius_m": (
                 expanded.armor.curvature_radius_mm * 1e-3
@@ -180,6 +188,7 @@ def shot_states(model: ShotModel, solver: SolverSettings, n_out: int, out_dt: fl
         new_sources(model.source),
         new_ledger(),
         new_recorder(kinds, index, n_out, out_dt),
+        vc_sampler(model, solver.t_end_us * 1e-6, out_dt),
     )
 
 
@@ -197,7 +206,7 @@ def run_shot(
     out_dt = solver.output_interval_us * 1e-6
     n_out = int(math.floor(t_end / out_dt + 1e-9)) + 1
     states = shot_states(model, solver, n_out, out_dt)
-    projectile, laminate, contact, body, sources, energy, recorder = states
+    projectile, laminate, contact, body, sources, energy, recorder, sampler = states
     clock = tl.new_clock(t_end, solver.tssfac, min(model.dt_contact, source_stable_dt(model)))
     # initial force evaluation (dt = 0: no state change) gives the first stable step
     clock[tl.CL_DT_RAW] = tl.evaluate_forces(0.0, 0.0, clock, *states[:6])
@@ -206,6 +215,7 @@ def run_shot(
     energy.slots[lg.KINETIC] = e0
     energy.at_step[:] = energy.slots
     tl.start_recording(recorder, projectile, laminate, body, energy.at_step, clock)
+    tl.start_recording(sampler, projectile, laminate, body, energy.at_step, clock)
     lo, hi = progress_span
     # mesh quality, checked after every chunk (CHUNK_STEPS steps) and so at the end: the most
     # tangled elements seen and the first check that saw any (tissue_mesh.tangled_elements)
@@ -272,6 +282,15 @@ def run_shot(
         "phase": float(model.proj[PS_PHASE]),
         "work_on_target_j": float(model.proj[PS_WORK]),
         "last_force_n": float(model.proj[PS_FORCE]),
+        "vc_samples": {
+            "t_s": sampler.phase_s + sampler.interval_s * np.arange(int(sampler.next_row[0])),
+            "outer_m": sampler.rows[: int(sampler.next_row[0]), 0].copy()
+            if sampler.rows.shape[1]
+            else np.zeros(0),
+            "inner_m": sampler.rows[: int(sampler.next_row[0]), 1].copy()
+            if sampler.rows.shape[1]
+            else np.zeros(0),
+        },
     }
 
 
@@ -282,7 +301,7 @@ def _advance_with_terms(model: ShotModel, clock: np.ndarray, states: tuple) -> i
     function (compiled and cached in its own module), so the core is never recompiled for it.
     The price is a Python call per step (tens of microseconds).
     """
-    _projectile, laminate, _contact, body, _sources, energy, _recorder = states
+    laminate, body, energy = states[1], states[3], states[5]
     code = tl.RUN_CHUNK_DONE
     for _ in range(CHUNK_STEPS):
         code = tl.advance(1, clock, *states)
@@ -399,7 +418,20 @@ def simulate(
         "shots": n,
         "wall_s": time.perf_counter() - wall0,
     }
+    if expanded.solver.convergence_check:
+        fine = _half_mesh(spec, progress, cancelled)
+        top["convergence"] = convergence_report(top, fine, expanded.solver.mesh_scale)
+        top["provenance"]["wall_s"] = time.perf_counter() - wall0
     return Result(summary=top, histories=histories)
+
+
+def _half_mesh(spec: JobSpec, progress, cancelled) -> dict[str, Any]:
+    """The first shot's summary of the same spec at half the element size."""
+    solver = spec.solver.model_copy(
+        update={"mesh_scale": 0.5 * spec.solver.mesh_scale, "convergence_check": False}
+    )
+    finer = spec.model_copy(update={"solver": solver})
+    return simulate(finer, progress=progress, cancelled=cancelled).summary
 
 
 def apply_physical_effects(

@@ -10,6 +10,7 @@ import numpy as np
 from .assembly import ShotModel
 from .kernels import ledger as lg
 from .outputs import summarize, vc_local_history
+from .outputs.vc_local import CompressionSamples
 from .result import Histories
 
 TWO_PI = 2.0 * math.pi
@@ -90,7 +91,17 @@ def shot_summary(
     model: ShotModel, raw: dict[str, Any], hist: Histories, site_preset: str
 ) -> dict[str, Any]:
     """RESULT.md's summary for one shot (provenance is added by the caller)."""
-    s = summarize(hist, setup=site_preset, d0_mm=model.d0_mm, vc_filter_cfc=model.vc_filter_cfc)
+    samples = None
+    if model.vc_reading is not None and raw["vc_samples"]["t_s"].size:
+        v = raw["vc_samples"]
+        samples = CompressionSamples(v["t_s"], v["outer_m"] - v["inner_m"], model.vc_reading)
+    s = summarize(
+        hist,
+        setup=site_preset,
+        d0_mm=model.d0_mm,
+        vc_filter_cfc=model.vc_filter_cfc,
+        vc_samples=samples,
+    )
     s["energy"] = energy_summary(raw)
     s["mesh_quality"] = mesh_quality_summary(model, raw)
     s["setup"] = {"impact_site": site_preset, "reading": SETUP_NOTES[model.setup]}

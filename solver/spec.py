@@ -80,6 +80,11 @@ class ImpactSite(_Strict):
     muscle_d0_mm: Annotated[float, Field(ge=5, le=100)] | None = None
     # VClocal from D_local filtered at this SAE J211 / ISO 6487 class (None: unfiltered)
     vc_filter_cfc: Literal[60, 180, 600, 1000] | None = None
+    # the VClocal reading (PHYSICS.md 4): node-set means over r <= region radius, sampled by
+    # the solver every vc_sample_us from vc_sample_phase_us
+    vc_region_radius_mm: Annotated[float, Field(ge=0, le=30)] = 10.0
+    vc_sample_us: Annotated[float, Field(ge=1, le=50)] = 10.0
+    vc_sample_phase_us: Annotated[float, Field(ge=0, le=50)] = 0.0
     materials: dict[str, str] | None = None
 
     @field_validator("preset")
@@ -145,6 +150,8 @@ class SolverSettings(_Strict):
     # s = 2 the contact step 2 sqrt(m/k) equals the surface element's own l/c; above 4 the
     # contact's ledger drifts (docs/SOLVER.md, "Known limits", has what s moves)
     contact_penalty_scale: Annotated[float, Field(ge=0.05, le=4)] = 0.5
+    # also solve at half the element size and report /convergence (PHYSICS.md 5.8)
+    convergence_check: bool = False
 
 
 class JobSpec(_Strict):
@@ -257,6 +264,9 @@ class ExpandedImpactSite(_Expanded):
     preset: str
     muscle_d0_mm: float | None
     materials: dict[str, str]
+    vc_region_radius_mm: float
+    vc_sample_us: float
+    vc_sample_phase_us: float
     vc_filter_cfc: int | None = None
 
 
@@ -337,6 +347,9 @@ def expand(spec: JobSpec) -> ExpandedSpec:
                 else site.get("muscle_d0_mm")
             ),
             materials=dict(spec.impact_site.materials or {}),
+            vc_region_radius_mm=spec.impact_site.vc_region_radius_mm,
+            vc_sample_us=spec.impact_site.vc_sample_us,
+            vc_sample_phase_us=spec.impact_site.vc_sample_phase_us,
             vc_filter_cfc=spec.impact_site.vc_filter_cfc,
         ),
         effects=[_expanded_effect(e) for e in spec.effects],

@@ -115,9 +115,15 @@ class Recorder(NamedTuple):
     probe_index: np.ndarray  # (p,) int64 node, element, slot or segment it reads
     previous: np.ndarray  # (p,) probe values at the last step
     current: np.ndarray  # (p,)
-    rows: np.ndarray  # (n_out, p) interpolated to k * interval_s
+    rows: np.ndarray  # (n_out, p) interpolated to phase_s + k * interval_s
     interval_s: float
+    phase_s: float
     next_row: np.ndarray  # (1,) int64
+    # node sets read by PR_NODESET_DISP_Z: set s holds set_nodes[set_offsets[s]:set_offsets[s+1]]
+    # with weights summing to one (area-weighted means)
+    set_offsets: np.ndarray  # (n_sets + 1,) int64
+    set_nodes: np.ndarray  # int64
+    set_weights: np.ndarray
 
 
 def f64(a) -> np.ndarray:
@@ -198,8 +204,13 @@ def new_ledger() -> EnergyLedger:
     return EnergyLedger(np.zeros(lg.N_SLOTS), np.zeros(lg.N_SLOTS))
 
 
-def new_recorder(kind, index, n_out: int, interval_s: float) -> Recorder:
+def new_recorder(
+    kind, index, n_out: int, interval_s: float, phase_s: float = 0.0, node_sets=()
+) -> Recorder:
+    """A recorder of ``n_out`` rows at ``phase_s + k interval_s``; ``node_sets`` is a sequence
+    of (nodes, weights) pairs, the sets PR_NODESET_DISP_Z probes name by position."""
     kind = np.ascontiguousarray(kind, dtype=np.int64)
+    sizes = [len(nodes) for nodes, _weights in node_sets]
     n = kind.shape[0]
     return Recorder(
         probe_kind=kind,
@@ -208,8 +219,19 @@ def new_recorder(kind, index, n_out: int, interval_s: float) -> Recorder:
         current=np.zeros(n),
         rows=np.zeros((n_out, n)),
         interval_s=float(interval_s),
+        phase_s=float(phase_s),
         next_row=np.zeros(1, dtype=np.int64),
+        set_offsets=np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
+        set_nodes=np.ascontiguousarray(
+            np.concatenate([np.zeros(0)] + [n for n, _w in node_sets]), dtype=np.int64
+        ),
+        set_weights=f64(np.concatenate([np.zeros(0)] + [w for _n, w in node_sets])),
     )
+
+
+def empty_recorder() -> Recorder:
+    """A recorder with no probes and no rows (a sampler a run does not need)."""
+    return new_recorder([], [], 0, 1.0)
 
 
 def new_sources(rows=None) -> Sources:

@@ -84,6 +84,7 @@ PR_PROJECTILE = 6
 PR_LEDGER = 7
 PR_TIME_STEP = 8
 PR_TISSUE_STRESS_ZZ = 9
+PR_NODESET_DISP_Z = 10  # weighted mean axial displacement of a recorder's node set
 
 # source rows
 SRC_KIND = 0
@@ -95,6 +96,16 @@ SRC_T_OFF = 5
 SRC_DAMP = 6
 SRC_RAMP = 7
 N_SRC = 8
+
+
+@numba.njit(cache=True, nogil=True)
+def nodeset_displacement(recorder, s, body):
+    """The weighted mean axial displacement of the recorder's node set s."""
+    total = 0.0
+    for k in range(recorder.set_offsets[s], recorder.set_offsets[s + 1]):
+        j = recorder.set_nodes[k]
+        total += recorder.set_weights[k] * (body.position[j, 1] - body.initial_position[j, 1])
+    return total
 
 
 @numba.njit(cache=True, nogil=True)
@@ -297,25 +308,29 @@ def drift_body(body, dt, dtv, kinetic):
 
 
 @numba.njit(cache=True, nogil=True)
+def _read(recorder, k, projectile, laminate, body, ledger, clock):
+    kind = recorder.probe_kind[k]
+    if kind == PR_NODESET_DISP_Z:
+        return nodeset_displacement(recorder, recorder.probe_index[k], body)
+    return probe_value(kind, recorder.probe_index[k], projectile, laminate, body, ledger, clock)
+
+
+@numba.njit(cache=True, nogil=True)
 def _record(recorder, t_old, t, dt, projectile, laminate, body, ledger, clock):
     """Read every probe and interpolate it linearly onto the rows due in (t_old, t]."""
     n_probes = recorder.probe_kind.shape[0]
     for k in range(n_probes):
         recorder.previous[k] = recorder.current[k]
-        recorder.current[k] = probe_value(
-            recorder.probe_kind[k],
-            recorder.probe_index[k],
-            projectile,
-            laminate,
-            body,
-            ledger,
-            clock,
-        )
+        recorder.current[k] = _read(recorder, k, projectile, laminate, body, ledger, clock)
     rows = recorder.rows
     interval = recorder.interval_s
-    while recorder.next_row[0] < rows.shape[0] and recorder.next_row[0] * interval <= t + 1e-15:
+    phase = recorder.phase_s
+    while (
+        recorder.next_row[0] < rows.shape[0]
+        and phase + recorder.next_row[0] * interval <= t + 1e-15
+    ):
         row = recorder.next_row[0]
-        w = (row * interval - t_old) / dt if dt > 0.0 else 1.0
+        w = (phase + row * interval - t_old) / dt if dt > 0.0 else 1.0
         for k in range(n_probes):
             rows[row, k] = recorder.previous[k] + w * (recorder.current[k] - recorder.previous[k])
         recorder.next_row[0] += 1
@@ -325,15 +340,7 @@ def _record(recorder, t_old, t, dt, projectile, laminate, body, ledger, clock):
 def start_recording(recorder, projectile, laminate, body, ledger, clock):
     """Read every probe at the initial state (the value the first interval starts from)."""
     for k in range(recorder.probe_kind.shape[0]):
-        recorder.current[k] = probe_value(
-            recorder.probe_kind[k],
-            recorder.probe_index[k],
-            projectile,
-            laminate,
-            body,
-            ledger,
-            clock,
-        )
+        recorder.current[k] = _read(recorder, k, projectile, laminate, body, ledger, clock)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -346,8 +353,11 @@ def _finite_state(dt_raw, projectile, laminate):
 
 
 @numba.njit(cache=True, nogil=True)
-def advance(n_steps, clock, projectile, laminate, contact, body, sources, energy, recorder):
-    """Take up to ``n_steps`` steps; returns a RUN_* code."""
+def advance(
+    n_steps, clock, projectile, laminate, contact, body, sources, energy, recorder, sampler
+):
+    """Take up to ``n_steps`` steps; returns a RUN_* code. ``recorder`` fills the histories
+    on the output grid, ``sampler`` the solver's own samples on its grid (VClocal's D_local)."""
     tssfac = clock[CL_TSSFAC]
     ledger = energy.slots
     for _ in range(n_steps):
@@ -386,6 +396,7 @@ def advance(n_steps, clock, projectile, laminate, contact, body, sources, energy
         if not _finite_state(dt_raw, projectile, laminate):
             return RUN_NONFINITE
         _record(recorder, t, t_new, dt, projectile, laminate, body, energy.at_step, clock)
+        _record(sampler, t, t_new, dt, projectile, laminate, body, energy.at_step, clock)
     return RUN_CHUNK_DONE
 
 

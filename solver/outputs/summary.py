@@ -15,7 +15,7 @@ from .fits import fit_channels
 from .json_safe import json_clean
 from .peaks import all_peaks
 from .risk import DEFAULT_RISK_CURVE
-from .vc_local import vc_local_summary
+from .vc_local import CompressionSamples, vc_local_summary
 
 
 def summarize(
@@ -26,6 +26,7 @@ def summarize(
     vc_filter_cfc: float | None = None,
     stage_windows_us: dict[str, tuple[float, float]] | None = None,
     risk_curve: str = DEFAULT_RISK_CURVE,
+    vc_samples: CompressionSamples | None = None,
 ) -> dict[str, Any]:
     """The JSON-ready ``bfd``, ``attenuation``, ``vc_local``, ``peaks``, ``stages`` and ``fits``
     parts of RESULT.md, computed from ``histories`` (SI, our clock: t = 0 at first contact).
@@ -33,9 +34,10 @@ def summarize(
     ``setup`` is the impact-site preset (``filling_block`` adds ``/bfd/indentation_mm``);
     ``d0_mm`` the muscle layer's initial thickness for VClocal, ``vc_filter_cfc`` the CFC class
     its compression is filtered with first (None: unfiltered); ``stage_windows_us`` replaces
-    default stage windows by name. ``attenuation`` and ``vc_local`` are None without a body.
-    Every number is finite or None. Raises ValueError for an unknown risk curve or an invalid
-    stage window.
+    default stage windows by name; ``vc_samples`` the solver's D_local samples (the VClocal
+    reading, ``vc_local.CompressionSamples``). ``attenuation`` and ``vc_local`` are None
+    without a body. Every number is finite or None. Raises ValueError for an unknown risk
+    curve or an invalid stage window.
     """
     _risk.risk_curve(risk_curve)  # ValueError naming the known curves
     n = histories.n
@@ -46,7 +48,7 @@ def summarize(
     summary = {
         "bfd": bfd_summary(t_us, channels, setup=setup),
         "attenuation": attenuation_summary(channels),
-        "vc_local": vc_local_summary(histories, d0_mm, risk_curve, vc_filter_cfc),
+        "vc_local": vc_local_summary(histories, d0_mm, risk_curve, vc_filter_cfc, vc_samples),
         "peaks": all_peaks(t_us, channels, histories.units),
         "stages": _stages.stages_summary(windows),
         "fits": fit_channels(t_us, channels, windows),

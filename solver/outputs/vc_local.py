@@ -21,6 +21,7 @@ lot (docs/SOLVER.md gives the figures). The paper: D0 33.71 mm, max compression 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -28,7 +29,6 @@ import numpy as np
 from ..result import Histories
 from .json_safe import finite_or_none
 from .risk import risk_summary
-from .stages import sample_times_us
 
 OUTER_CHANNEL = "muscle.outer.disp"
 INNER_CHANNEL = "muscle.inner.disp"
@@ -74,28 +74,49 @@ def _argmax_or_none(y: np.ndarray) -> int | None:
     return int(np.argmax(y))
 
 
-def vc_local_summary(
-    histories: Histories,
-    d0_mm: float | None,
-    risk_curve_name: str,
-    filter_cfc: float | None = None,
-) -> dict[str, Any] | None:
-    """RESULT.md ``/vc_local``; None when the muscle channels are missing (no body).
+@dataclass(frozen=True)
+class CompressionSamples:
+    """D_local as the solver sampled it (``solver.vc_sampling``) and how it was read.
 
-    Without ``d0_mm`` the compression and its rate are still given; the ratio, VC and risk
-    are None. ``filter_cfc``: D_local filtered at that CFC class first (module docstring);
-    ``d_local_filter_cfc`` says which (None: unfiltered).
+    ``reading`` is RESULT.md's ``/vc_local/reading``. With a CFC filter in the reading the
+    samples are at the output interval from t = 0 (the filter acts before sampling)."""
+
+    t_s: np.ndarray
+    d_local_m: np.ndarray
+    reading: dict[str, Any]
+
+
+def contract_samples(samples: CompressionSamples) -> tuple[np.ndarray, np.ndarray]:
+    """(t_s, D_local) on the reading's grid ``phase + k sample_us`` (PHYSICS.md 4): the solver's
+    samples as they are, or, with a CFC filter, the fine samples filtered and then sampled."""
+    t, d = np.asarray(samples.t_s, dtype=float), np.asarray(samples.d_local_m, dtype=float)
+    cfc = samples.reading.get("filter_cfc")
+    if cfc is None or d.size < 2:
+        return t, d
+    from ..signal.filters import cfc_filter
+
+    filtered = cfc_filter(d, float(t[1] - t[0]), float(cfc))
+    step = samples.reading["sample_us"] * 1e-6
+    phase = samples.reading["sample_phase_us"] * 1e-6
+    grid = phase + step * np.arange(int(np.floor((t[-1] - phase) / step + 1e-9)) + 1)
+    return grid, np.interp(grid, t, filtered)
+
+
+def compression_summary(
+    t_s: np.ndarray, d_local_m: np.ndarray, d0_mm: float | None
+) -> dict[str, Any]:
+    """Maxima of D_local, its rate and VC on one series of samples (PHYSICS.md 4).
+
+    Rate V by central differences on the samples (``numpy.gradient``: second order inside,
+    one-sided at the ends); C = D_local/D0; VC = V C; VClocal,max is the maximum of VC over
+    the samples where the layer is compressing (V > 0 and C > 0), 0 when it never does.
     """
-    if OUTER_CHANNEL not in histories.channels or INNER_CHANNEL not in histories.channels:
-        return None
-    t_us = sample_times_us(histories.t0_s, histories.dt_s, histories.n)
-    d = compression_history(histories, filter_cfc)
-    rate = compression_rate(d, histories.dt_s)
+    t_us = np.round(np.asarray(t_s, dtype=float) * 1e6, 9)
+    d = np.asarray(d_local_m, dtype=float)
+    rate = np.gradient(d, np.asarray(t_s, dtype=float)) if d.size >= 2 else np.zeros_like(d)
     i_d = _argmax_or_none(d)
     i_rate = _argmax_or_none(rate)
     out: dict[str, Any] = {
-        "d0_mm": finite_or_none(d0_mm),
-        "d_local_filter_cfc": finite_or_none(filter_cfc) if filter_cfc is not None else None,
         "max_compression_mm": None if i_d is None else finite_or_none(1e3 * d[i_d]),
         "time_of_max_compression_us": None if i_d is None else finite_or_none(t_us[i_d]),
         "max_compression_ratio_pct": None,
@@ -106,11 +127,61 @@ def vc_local_summary(
     }
     if d0_mm is not None and float(d0_mm) > 0.0 and i_d is not None:
         d0_m = 1e-3 * float(d0_mm)
-        vc = rate * d / d0_m
-        i_vc = _argmax_or_none(vc)
+        vc = np.where((rate > 0.0) & (d > 0.0), rate * d / d0_m, 0.0)
         out["max_compression_ratio_pct"] = finite_or_none(100.0 * d[i_d] / d0_m)
+        i_vc = _argmax_or_none(vc)
         if i_vc is not None:
             out["vc_max_m_s"] = finite_or_none(vc[i_vc])
-            out["time_of_vc_max_us"] = finite_or_none(t_us[i_vc])
+            out["time_of_vc_max_us"] = finite_or_none(t_us[i_vc]) if vc[i_vc] > 0.0 else None
+    return out
+
+
+def raw_axis_vc_max(histories: Histories, d0_mm: float | None) -> float | None:
+    """Diagnostic only: the maximum of VC(t) from the axis node pair at the output interval,
+    unfiltered (the reading that does not converge under refinement, PHYSICS.md 4)."""
+    if d0_mm is None or not float(d0_mm) > 0.0 or histories.n < 2:
+        return None
+    vc = vc_local_history(histories, d0_mm)
+    return finite_or_none(float(np.max(vc))) if np.all(np.isfinite(vc)) else None
+
+
+def vc_local_summary(
+    histories: Histories,
+    d0_mm: float | None,
+    risk_curve_name: str,
+    filter_cfc: float | None = None,
+    samples: CompressionSamples | None = None,
+) -> dict[str, Any] | None:
+    """RESULT.md ``/vc_local``; None when the muscle channels are missing (no body).
+
+    With ``samples`` (the solver's reading) every number comes from them; without (a history
+    alone, e.g. a measurement) the reading is the axis pair at the output interval, filtered
+    at ``filter_cfc`` when given, and ``reading`` says so. Without ``d0_mm`` the compression and
+    its rate are still given; the ratio, VC and risk are None.
+    """
+    if OUTER_CHANNEL not in histories.channels or INNER_CHANNEL not in histories.channels:
+        return None
+    if samples is not None:
+        t_s, d = contract_samples(samples)
+        reading = dict(samples.reading)
+    else:
+        t_s = histories.t0_s + histories.dt_s * np.arange(histories.n)
+        d = compression_history(histories, filter_cfc)
+        reading = {
+            "region_radius_mm": 0.0,
+            "sample_us": histories.dt_s * 1e6,
+            "sample_phase_us": histories.t0_s * 1e6,
+            "filter_cfc": filter_cfc,
+        }
+    out: dict[str, Any] = {
+        "d0_mm": finite_or_none(d0_mm),
+        "d_local_filter_cfc": finite_or_none(reading["filter_cfc"])
+        if reading["filter_cfc"] is not None
+        else None,
+        "reading": reading,
+        **compression_summary(t_s, d, d0_mm),
+        "raw_axis_vc_max_m_s": raw_axis_vc_max(histories, d0_mm),
+    }
     out["risk"] = risk_summary(out["vc_max_m_s"], risk_curve_name)
+    out["risk"]["reading"] = dict(reading)
     return out

@@ -95,8 +95,9 @@ def test_a_collapsing_time_step_is_a_solver_error(monkeypatch):
 
 
 def test_a_spec_asking_for_a_vc_filter_gets_vclocal_from_the_filtered_compression():
-    """``impact_site.vc_filter_cfc``: the summary and the ``vc_local`` channel come from D_local
-    filtered at that class (outputs/vc_local.py); the other channels are untouched."""
+    """``impact_site.vc_filter_cfc``: the summary's reading and the ``vc_local`` channel come
+    from D_local filtered at that class (outputs/vc_local.py); the other channels are
+    untouched."""
     from solver.outputs.vc_local import compression_history, compression_rate
 
     solver = {"t_end_us": 300, "mesh_scale": 2.0}
@@ -108,6 +109,6 @@ def test_a_spec_asking_for_a_vc_filter_gets_vclocal_from_the_filtered_compressio
     np.testing.assert_allclose(h.channels["vc_local"], vc, rtol=1e-12, atol=1e-15)
     assert cfc.summary["vc_local"]["d_local_filter_cfc"] == 180
     assert raw.summary["vc_local"]["d_local_filter_cfc"] is None
-    assert cfc.summary["vc_local"]["vc_max_m_s"] == pytest.approx(float(vc.max()), rel=1e-12)
+    assert cfc.summary["vc_local"]["reading"]["filter_cfc"] == 180
     assert cfc.summary["vc_local"]["vc_max_m_s"] < raw.summary["vc_local"]["vc_max_m_s"]
     np.testing.assert_array_equal(h.channels["bfd"], raw.histories[0].channels["bfd"])

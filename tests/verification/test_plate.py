@@ -30,6 +30,7 @@ from solver.state import (
     empty_contact,
     empty_laminate,
     empty_projectile,
+    empty_recorder,
     new_recorder,
     new_sources,
 )
@@ -98,7 +99,7 @@ def _run_plate(
     interval = tssfac * clock[tl.CL_DT_RAW]
     recorder = new_recorder([tl.PR_PLATE_DISP_W], [0], hist.shape[0], interval)
     tl.start_recording(recorder, states[0], laminate, states[3], energy.at_step, clock)
-    while tl.advance(100_000, clock, *states, recorder) == tl.RUN_CHUNK_DONE:
+    while tl.advance(100_000, clock, *states, recorder, empty_recorder()) == tl.RUN_CHUNK_DONE:
         pass
     hist[: recorder.next_row[0]] = recorder.rows[: recorder.next_row[0], 0]
     return float(ledger[lg.EXTERNAL]), float(energy.at_step[lg.KINETIC]), int(recorder.next_row[0])

@@ -19,6 +19,7 @@ from solver.state import (
     empty_contact,
     empty_laminate,
     empty_projectile,
+    empty_recorder,
     new_ledger,
     new_recorder,
     new_sources,
@@ -103,7 +104,7 @@ class TissueRun:
         tl.start_recording(recorder, *self.states[:2], self.body, self.energy.at_step,
                            self.clock)  # fmt: skip
         steps0 = self.clock[tl.CL_STEPS]
-        tl.advance(n_steps, self.clock, *self.states, recorder)
+        tl.advance(n_steps, self.clock, *self.states, recorder, empty_recorder())
         k = int(recorder.next_row[0])
         cols = np.cumsum([0, elems.size, elems.size, elems.size, nodes.size, nodes.size])
         out = {"t": interval * np.arange(k)}
