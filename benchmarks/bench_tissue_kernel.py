@@ -70,10 +70,11 @@ def _repeat(n, x, v, conn, mat, table, stress, hist, hg, q1, q2, hgc, dt, f, led
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def lagrange1d_numba(ne, ns):
     """The loop of ``c_kernel/lagrange1d.c`` in numba: 1D elastic column, hypo-elastic
-    pressure update and LS-DYNA bulk viscosity (Q1, Q2); returns the sum of the positions."""
+    pressure update and LS-DYNA bulk viscosity (Q1, Q2); returns the sum of the positions.
+    The numpy error model, as the tissue kernels (no division-by-zero branches)."""
     nn = ne + 1
     length, rho0, kb, q1, q2 = 0.1, 1000.0, 2.2e9, 1.5, 0.06
     h = length / ne
