@@ -87,7 +87,7 @@ def main() -> None:
     t0 = time.perf_counter()
     fits = fit_channels(t_us, channels, windows)  # first call: numba compile or cache load
     first_ms = (time.perf_counter() - t0) * 1e3
-    med, low = median_ms(lambda: summarize(hist, setup=SETUP, d0_mm=d0_mm), args.repeats)
+    med, low = median_ms(lambda: summarize(hist, site_preset=SETUP, d0_mm=d0_mm), args.repeats)
     print(f"summarize: median {med:.1f} ms (min {low:.1f}, {args.repeats} runs), {hist.n} samples")
     med, low = median_ms(lambda: fit_channels(t_us, channels, windows), args.repeats)
     print(f"fit_channels: median {med:.1f} ms (min {low:.1f}); first call {first_ms:.0f} ms")

@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from solver import SolverError, parse_spec, simulate  # noqa: E402
-from solver.paper import SETUPS  # noqa: E402
+from solver.paper import PAPER_SPEC_FILES  # noqa: E402
 from solver.spec import with_effects  # noqa: E402
 
 MESHES = (1.0, 0.5)
@@ -34,7 +34,11 @@ CURVATURE = [("curvature_mismatch", {"chest_radius_mm": 350.0})]
 
 
 def spec_of(setup: str, scale: float, mesh: float, effects=None):
-    text = resources.files("solver").joinpath("data", "paper_specs", SETUPS[setup]).read_text()
+    text = (
+        resources.files("solver")
+        .joinpath("data", "paper_specs", PAPER_SPEC_FILES[setup])
+        .read_text()
+    )
     spec = parse_spec(text)
     data = spec.model_dump(exclude_none=True)
     data["solver"].update(mesh_scale=mesh, contact_penalty_scale=scale)

@@ -1,4 +1,4 @@
-"""The paper's table (issue 4): the model against the paper for its three set-ups, side by side.
+"""The paper's table: the model against the paper for its three set-ups, side by side.
 
 Run from the repository root: ``.venv/bin/python benchmarks/paper_table.py [--json]``. Prints
 what ``babt paper`` prints (value, paper value, error, band, pass per row; the three specs in
@@ -21,7 +21,7 @@ sys.path.insert(0, str(ROOT))
 
 from solver import parse_spec, simulate  # noqa: E402
 from solver.outputs.paper_compare import compare_with_paper  # noqa: E402
-from solver.paper import SETUPS, format_paper_table  # noqa: E402
+from solver.paper import PAPER_SPEC_FILES, format_paper_table  # noqa: E402
 
 
 def main() -> None:
@@ -30,7 +30,7 @@ def main() -> None:
     args = ap.parse_args()
     folder = resources.files("solver").joinpath("data", "paper_specs")
     summaries, walls = {}, {}
-    for name, file in SETUPS.items():
+    for name, file in PAPER_SPEC_FILES.items():
         spec = parse_spec(folder.joinpath(file).read_text())
         simulate(spec)  # warm (numba cache, first-call costs)
         t0 = time.perf_counter()

@@ -1,4 +1,4 @@
-"""VClocal under mesh refinement on the paper's case (issue 2, PHYSICS.md 5.8). Prints figures;
+"""VClocal under mesh refinement on the paper's case (PHYSICS.md 5.8). Prints figures;
 asserts nothing.
 
 Run from the repository root:

@@ -64,7 +64,7 @@ class ShotModel:
     tconn: np.ndarray
     tmat: np.ndarray
     tmat_table: np.ndarray
-    tm: np.ndarray
+    tissue_mass: np.ndarray
     tfix: np.ndarray
     tissue_names: list[str]
     elem_tissue: np.ndarray  # index into tissue_names per element

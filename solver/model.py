@@ -54,7 +54,7 @@ DT_COLLAPSE_FACTOR = 1.0e-3  # a step below this fraction of the first stops the
 STAGE_NAMES = ((8e-6, "stage I"), (31e-6, "stage II"), (72e-6, "stage III"), (math.inf, "stage IV"))
 TWO_PI = 2.0 * math.pi
 
-SETUPS = {
+SETUP_OF_SITE = {
     "am50_right_anterior": "thorax",
     "free_standing_frame": "free_standing",
     "filling_block": "filling_block",
@@ -64,7 +64,7 @@ SETUPS = {
 def _setup_of(site_preset: str, site: dict[str, Any]) -> str:
     if site.get("body") is None:
         return "free_standing"
-    return SETUPS.get(
+    return SETUP_OF_SITE.get(
         site_preset, "thorax" if "muscle" in site.get("tissues", {}) else "filling_block"
     )
 
@@ -125,7 +125,7 @@ def build_shot(
         tconn=conn,
         tmat=np.asarray(mat, dtype=np.int64),
         tmat_table=np.ascontiguousarray(table),
-        tm=tmass,
+        tissue_mass=tmass,
         tfix=tfix,
         tissue_names=names,
         elem_tissue=elem_tissue,
@@ -171,7 +171,7 @@ def shot_states(model: ShotModel, solver: SolverSettings, n_out: int, out_dt: fl
     )  # fmt: skip
     if model.has_tissue:
         body = body_state(
-            model.tx0, model.tconn, model.tmat, model.tmat_table, mass=model.tm,
+            model.tx0, model.tconn, model.tmat, model.tmat_table, mass=model.tissue_mass,
             fixed=model.tfix, bulk_q1=solver.q1, bulk_q2=solver.q2,
             hourglass_coefficient=HOURGLASS_COEFFICIENT,
         )  # fmt: skip
@@ -324,7 +324,7 @@ def source_stable_dt(model: ShotModel) -> float:
             m = (
                 model.plate.mass[int(row[tl.SRC_INDEX])]
                 if kind == 3
-                else model.tm[int(row[tl.SRC_INDEX])]
+                else model.tissue_mass[int(row[tl.SRC_INDEX])]
             )
             dt = min(dt, 2.0 * math.sqrt(m / k))
     return dt

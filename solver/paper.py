@@ -13,7 +13,7 @@ from .model import simulate
 from .outputs.paper_compare import compare_with_paper
 from .spec import parse_spec
 
-SETUPS = {
+PAPER_SPEC_FILES = {
     "thorax": "paper_b1.json",
     "free_standing": "paper_free_standing.json",
     "filling_block": "paper_filling_block.json",
@@ -25,7 +25,7 @@ def paper_summaries() -> dict[str, dict[str, Any]]:
     folder = resources.files("solver").joinpath("data", "paper_specs")
     return {
         name: simulate(parse_spec(folder.joinpath(file).read_text())).summary
-        for name, file in SETUPS.items()
+        for name, file in PAPER_SPEC_FILES.items()
     }
 
 

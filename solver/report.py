@@ -97,7 +97,7 @@ def shot_summary(
         samples = CompressionSamples(v["t_s"], v["outer_m"] - v["inner_m"], model.vc_reading)
     s = summarize(
         hist,
-        setup=site_preset,
+        site_preset=site_preset,
         d0_mm=model.d0_mm,
         vc_filter_cfc=model.vc_filter_cfc,
         vc_samples=samples,

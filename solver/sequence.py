@@ -1,4 +1,4 @@
-"""Shot sequences on one insert and one body (issue 7): what one shot leaves for the next.
+"""Shot sequences on one insert and one body: what one shot leaves for the next.
 
 Each shot is modelled axisymmetric about its own impact point (the re-centring
 approximation). What carries over is mapped by distance from the earlier impact points:
@@ -227,9 +227,9 @@ def finish_shot(
     The permanent set is the laminate's stress-free meridian after the shot
     (``unloaded_meridian_w``: its draw-in slip), clipped at zero into the body. It is not the
     deflection at t_end: a window that ends while the laminate is still loaded (600 us) would
-    rebuild elastic deflection as a stress-free dent (2026-12-18: a 5.8 mm "dent" that sprang
-    back to nothing by 1600 us crushed the muscle under the next shot). Between shots the straps
-    press the insert back onto the body [A].
+    rebuild elastic deflection as a stress-free dent (an elastic "dent" that springs back by
+    1600 us would crush the muscle under the next shot). Between shots the straps press the
+    insert back onto the body [A].
     """
     w_set = unloaded_meridian_w(model.px0, raw["plate_state"]) - model.info["flat_w0"]
     w_total = np.maximum(w_set, 0.0)

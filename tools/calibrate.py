@@ -79,20 +79,6 @@ def table(values: dict[str, float]) -> list[dict]:
     return compare_with_paper(**{s: run(s, values).summary for s in SPEC_FILES})
 
 
-PROVISIONAL = (
-    " Provisional value from a first sweep of the free-standing BFD (issue 2); calibration "
-    "against paper_targets.json is issue 4."
-)
-
-
-def strip_provisional(source: str) -> str:
-    """A preset entry's source without the note that its value was provisional: the armour's
-    sentence (``PROVISIONAL``) or a trailing "Provisional: ..." (the muscle's G)."""
-    source = source.replace(PROVISIONAL, "")
-    k = source.find(" Provisional: ")
-    return source if k < 0 else source[:k]
-
-
 TARGETS_TEXT = {
     "armour": f"free-standing BFD peak {BFD_TARGET_MM} mm (mean-normalised reading; "
     f"range-normalised {BFD_RANGE_READING_MM} mm not used; band 37-60 mm) at "
@@ -164,7 +150,6 @@ def write(
         for e, note in _record_entries(name, files):
             if value is not None:
                 e["value"] = float(value)  # full precision: the record must reproduce
-            e["source"] = strip_provisional(e["source"])
             e["calibrated"] = {
                 "stage": stage,
                 "taken": value is not None,

@@ -34,7 +34,7 @@ import numpy as np  # noqa: E402
 from solver import parse_spec, simulate  # noqa: E402
 from solver import presets as _presets  # noqa: E402
 from solver.outputs.paper_compare import compare_with_paper, load_paper_targets  # noqa: E402
-from solver.paper import SETUPS, _fmt  # noqa: E402
+from solver.paper import PAPER_SPEC_FILES, _fmt  # noqa: E402
 
 DOCS = ROOT / "docs"
 IMG = DOCS / "img"
@@ -270,8 +270,8 @@ def main(argv: list[str] | None = None) -> None:
     ).parse_args(argv)
     IMG.mkdir(parents=True, exist_ok=True)
     tg = load_paper_targets()
-    results = {name: _run(file) for name, file in SETUPS.items()}
-    low_q = _run(SETUPS["thorax"], solver={"q1": 0.1, "q2": 0.0})
+    results = {name: _run(file) for name, file in PAPER_SPEC_FILES.items()}
+    low_q = _run(PAPER_SPEC_FILES["thorax"], solver={"q1": 0.1, "q2": 0.0})
     rows = compare_with_paper(**{k: v.summary for k, v in results.items()})
     plot_bfd(results, tg)
     plot_lung(results["thorax"], low_q, tg)

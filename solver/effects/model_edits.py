@@ -49,7 +49,7 @@ def refresh_masses(model: ShotModel) -> None:
     is recomputed with the new masses.
     """
     rho_e = tm.element_density(model.tmat, model.tmat_table)
-    model.tm = lumped_masses(model.tx0, model.tconn, rho_e)
+    model.tissue_mass = lumped_masses(model.tx0, model.tconn, rho_e)
     refresh_contact(model)
 
 
@@ -57,7 +57,7 @@ def refresh_contact(model: ShotModel) -> None:
     """Contact dashpots and the contact stable step from the current ``kc`` and masses."""
     if model.surf.size == 0:
         return
-    m = model.tm[model.surf]
+    m = model.tissue_mass[model.surf]
     model.cc = 2.0 * CONTACT_DAMPING_RATIO * np.sqrt(model.kc * m)
     pos = model.kc > 0.0
     model.dt_contact = float(np.min(2.0 * np.sqrt(m[pos] / model.kc[pos]))) if pos.any() else 1.0e30

@@ -24,15 +24,13 @@ to the shot line, as the back face is offset along it (small slopes at the edge 
 potential ``1/2 k min(g, p)^2`` is continuous and the forces are its exact gradient. Beyond
 the edge (r_j >= R_edge) nothing touches the node.
 Why the rim: a free edge pressed into the body leaves the tissue just outside it standing
-1-2.5 mm proud of the back face. A node sliding in under the edge from there met its whole
-overlap, a potential of ``1/2 k g^2``, in one step (a fine-mesh thorax released 1.5 kJ at
-1.3 ms, the fine compaction sequence 0.28 kJ). Fading the penalty across the last segment
-made that potential continuous but left it as a ramp 1/2 k g^2 high over one segment, a
-radial force ``1/2 k g^2 / dr`` that a node entering at tens of m/s crossed in a fraction of a
-step: a node with 2.55 mm of overlap entering at 30 m/s left at 122 m/s, and a tissue
-candidate of the calibration broke the ledger by 9.45 % at 1.3 ms that way (2026-12-20). The
-rim's penetration starts at zero where a node first touches it, so its spring is the back
-face's spring turned on its side, inside the same stable step [A].
+1-2.5 mm proud of the back face. Without a rim a node sliding in under the edge meets its
+whole overlap, a potential of ``1/2 k g^2``, in one step; fading the penalty across the last
+segment makes that potential continuous but leaves a ramp ``1/2 k g^2`` high over one
+segment, a radial force ``1/2 k g^2 / dr`` that a node entering at tens of m/s crosses in a
+fraction of a step and is thrown out by. The rim's penetration starts at zero where a node
+first touches it, so its spring is the back face's spring turned on its side, inside the same
+stable step [A].
 """
 
 from __future__ import annotations
@@ -94,8 +92,8 @@ def contact_forces(
     configuration, plus the dashpot's dissipation (its power times dt). ``potential`` (1,)
     carries the stored part between calls, so the slot moves by its change. (Booking the
     springs' power ``F_{n+1} . v_{n+1/2} dt`` instead, a right-point rule, overstates what a
-    stiff contact takes by ``pi omega dt / 2`` of an impact's energy: 38 % for a node of the
-    fine thorax bounced at omega dt = 0.24, 2026-12-20 [A].) Returns the total contact force
+    stiff contact takes by ``pi omega dt / 2`` of an impact's energy: 38 % at omega dt = 0.24
+    [A].) Returns the total contact force
     (N per radian).
     """
     total = 0.0

@@ -44,12 +44,12 @@ def peak_and_time(t_us: np.ndarray, y_m: np.ndarray | None) -> tuple[float | Non
     return finite_or_none(1e3 * y[i]), finite_or_none(t_us[i])
 
 
-def bfd_summary(t_us: np.ndarray, channels: dict[str, np.ndarray], *, setup: str) -> dict:
+def bfd_summary(t_us: np.ndarray, channels: dict[str, np.ndarray], *, site_preset: str) -> dict:
     """RESULT.md ``/bfd``: ``peak_mm``, ``time_to_peak_us``, ``indentation_mm`` (filling block
     only, with ``indentation_time_us``) and the NIJ 44 mm figure as labelled ``context``."""
     peak_mm, t_peak_us = peak_and_time(t_us, channels.get(BFD_CHANNEL))
     out: dict[str, Any] = {"peak_mm": peak_mm, "time_to_peak_us": t_peak_us}
-    if setup == FILLING_BLOCK_SETUP:
+    if site_preset == FILLING_BLOCK_SETUP:
         ind_mm, t_ind_us = peak_and_time(t_us, channels.get(FILLING_SURFACE_CHANNEL))
         out["indentation_mm"] = ind_mm
         out["indentation_time_us"] = t_ind_us

@@ -21,7 +21,7 @@ from .vc_local import CompressionSamples, vc_local_summary
 def summarize(
     histories: Histories,
     *,
-    setup: str,
+    site_preset: str,
     d0_mm: float | None,
     vc_filter_cfc: float | None = None,
     stage_windows_us: dict[str, tuple[float, float]] | None = None,
@@ -31,7 +31,7 @@ def summarize(
     """The JSON-ready ``bfd``, ``attenuation``, ``vc_local``, ``peaks``, ``stages`` and ``fits``
     parts of RESULT.md, computed from ``histories`` (SI, our clock: t = 0 at first contact).
 
-    ``setup`` is the impact-site preset (``filling_block`` adds ``/bfd/indentation_mm``);
+    ``site_preset`` is the impact-site preset (``filling_block`` adds ``/bfd/indentation_mm``);
     ``d0_mm`` the muscle layer's initial thickness for VClocal, ``vc_filter_cfc`` the CFC class
     its compression is filtered with first (None: unfiltered); ``stage_windows_us`` replaces
     default stage windows by name; ``vc_samples`` the solver's D_local samples (the VClocal
@@ -46,7 +46,7 @@ def summarize(
     channels = {name: np.asarray(v, dtype=float) for name, v in histories.channels.items()}
     windows = _stages.stage_windows_us(t_end_us, stage_windows_us)
     summary = {
-        "bfd": bfd_summary(t_us, channels, setup=setup),
+        "bfd": bfd_summary(t_us, channels, site_preset=site_preset),
         "attenuation": attenuation_summary(channels),
         "vc_local": vc_local_summary(histories, d0_mm, risk_curve, vc_filter_cfc, vc_samples),
         "peaks": all_peaks(t_us, channels, histories.units),

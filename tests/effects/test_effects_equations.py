@@ -130,7 +130,7 @@ def test_cavity_gaps_soften_and_lighten_the_filling_only():
     m = model.tmat[model.elem_tissue == f][0]
     k_t = base.tmat_table[m, tm.C_K]
     assert model.tmat_table[m, tm.C_K] == pytest.approx(wood_bulk_modulus(0.2, k_t))
-    assert model.tm.sum() < base.tm.sum()
+    assert model.tissue_mass.sum() < base.tissue_mass.sum()
     others = [i for i in range(base.tmat_table.shape[0]) if i != m]
     assert np.array_equal(model.tmat_table[others], base.tmat_table[others])
 
@@ -151,7 +151,7 @@ def test_compaction_needs_prior_hits_and_then_stiffens_the_hit_zone():
     far = muscle & (cen[:, 0] > 0.06)
     assert np.all(hit.tmat_table[hit.tmat[near], tm.C_STIFFENING] == 0.5)
     assert np.all(hit.tmat_table[hit.tmat[far], tm.C_STIFFENING] == 0.0)
-    assert hit.tm.sum() > base.tm.sum()  # denser after the permanent set
+    assert hit.tissue_mass.sum() > base.tissue_mass.sum()  # denser after the permanent set
     solver = expand(fast_spec()).solver
     bfd = run_shot(base, solver)["out"][:, 0]
     bfd_hit = run_shot(hit, solver)["out"][:, 0]

@@ -81,5 +81,8 @@ def test_explicit_targets_are_used():
 @pytest.mark.skipif(not SHARED_TARGETS.exists(), reason="shared reference tree not present")
 def test_shipped_targets_match_the_reference_numbers():
     shipped = load_paper_targets()
-    shipped.pop("copy_note")
-    assert shipped == json.loads(SHARED_TARGETS.read_text())
+    reference = json.loads(SHARED_TARGETS.read_text())
+    for key in ("copy_note", "note"):  # the shipped copy's notes name the shipped files
+        shipped.pop(key, None)
+        reference.pop(key, None)
+    assert shipped == reference

@@ -49,7 +49,7 @@ def thorax_histories() -> Histories:
 
 
 def test_thorax_summary_is_complete_and_json_safe():
-    s = summarize(thorax_histories(), setup="am50_right_anterior", d0_mm=33.71)
+    s = summarize(thorax_histories(), site_preset="am50_right_anterior", d0_mm=33.71)
     json.dumps(s, allow_nan=False)
     assert set(s) == {"bfd", "attenuation", "vc_local", "peaks", "stages", "fits"}
     assert s["bfd"]["peak_mm"] == pytest.approx(45.0, rel=1e-9)
@@ -72,7 +72,7 @@ def test_thorax_summary_is_complete_and_json_safe():
 
 def test_free_standing_has_no_body_outputs():
     h = Histories(0.0, DT_S, {"bfd": rise_and_plateau(0.045, 1150e-6)})
-    s = summarize(h, setup="free_standing_frame", d0_mm=None)
+    s = summarize(h, site_preset="free_standing_frame", d0_mm=None)
     assert s["attenuation"] is None and s["vc_local"] is None and s["fits"] == {}
     json.dumps(s, allow_nan=False)
 
@@ -82,12 +82,12 @@ def test_filling_block_reports_indentation():
         "bfd": rise_and_plateau(0.062, 1100e-6),
         "filling.surface.disp": rise_and_plateau(0.0585, 1200e-6),
     }
-    s = summarize(Histories(0.0, DT_S, ch), setup="filling_block", d0_mm=None)
+    s = summarize(Histories(0.0, DT_S, ch), site_preset="filling_block", d0_mm=None)
     assert s["bfd"]["indentation_mm"] == pytest.approx(58.5, rel=1e-9)
     assert s["bfd"]["indentation_time_us"] == pytest.approx(1200.0, abs=0.5)
     assert s["peaks"]["filling.surface.disp"]["unit"] == "m"
     s_missing = summarize(
-        Histories(0.0, DT_S, {"bfd": ch["bfd"]}), setup="filling_block", d0_mm=None
+        Histories(0.0, DT_S, {"bfd": ch["bfd"]}), site_preset="filling_block", d0_mm=None
     )
     assert s_missing["bfd"]["indentation_mm"] is None
 
@@ -95,7 +95,9 @@ def test_filling_block_reports_indentation():
 def test_non_finite_values_become_none_and_user_windows_apply():
     h = thorax_histories()
     h.channels["heart.pressure"][10] = np.inf
-    s = summarize(h, setup="am50_right_anterior", d0_mm=33.71, stage_windows_us={"III": (30, 70)})
+    s = summarize(
+        h, site_preset="am50_right_anterior", d0_mm=33.71, stage_windows_us={"III": (30, 70)}
+    )
     text = json.dumps(s, allow_nan=False)
     assert "NaN" not in text and "Infinity" not in text
     assert s["peaks"]["heart.pressure"]["max"] is None
@@ -106,4 +108,6 @@ def test_non_finite_values_become_none_and_user_windows_apply():
 
 def test_unknown_risk_curve_raises():
     with pytest.raises(ValueError):
-        summarize(thorax_histories(), setup="am50_right_anterior", d0_mm=33.71, risk_curve="x")
+        summarize(
+            thorax_histories(), site_preset="am50_right_anterior", d0_mm=33.71, risk_curve="x"
+        )
