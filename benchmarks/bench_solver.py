@@ -47,7 +47,8 @@ from bench_tissue_kernel import format_yardstick, lagrange1d_vs_c, tissue_vs_c  
 import solver.model as solver_model  # noqa: E402
 import solver.report as solver_report  # noqa: E402
 from solver import parse_spec, simulate  # noqa: E402
-from solver.outputs import attenuation, bfd, fits, peaks, risk, stages, vc_local  # noqa: E402
+from solver.outputs import stages  # noqa: E402
+from solver.outputs import summary as summary_module  # noqa: E402
 
 SPEC = ROOT / "examples" / "paper_b1.json"
 # CPU time of this (single-threaded) process: on a shared machine it leaves out the time the
@@ -140,38 +141,31 @@ def case_figures(mesh_scale: float, repeats: int) -> dict[str, Any]:
 
 
 def output_figures(timer: _Timer, repeats: int) -> dict[str, float]:
-    """Each output of the paper's case alone on its histories (ms, medians)."""
-    if "histories" not in timer.last:
+    """The outputs of the paper's case (ms of CPU, medians): ``shot_histories`` and
+    ``shot_summary`` rerun on the case's last shot, and inside the summary each output,
+    timed where ``summarize`` calls it (so with the arguments it passes)."""
+    if "histories" not in timer.last or "summary" not in timer.last:
         return {}
-    hist = timer.last["histories"][2]
-    t_us = stages.sample_times_us(hist.t0_s, hist.dt_s, hist.n)
-    ch = {k: np.asarray(v, dtype=float) for k, v in hist.channels.items()}
-    windows = stages.stage_windows_us(float(t_us[-1]))
-    d0 = getattr(timer.last["histories"][0][0], "d0_mm", None)
-    cfc = getattr(timer.last["histories"][0][0], "vc_filter_cfc", None)
-    parts: dict[str, Callable[[], Any]] = {
-        "histories (channels, VC(t))": lambda: solver_report.shot_histories(
-            *timer.last["histories"][0]
-        ),
-        "peaks": lambda: peaks.all_peaks(t_us, ch, hist.units),
-        "fits": lambda: fits.fit_channels(t_us, ch, windows),
-        "attenuation": lambda: attenuation.attenuation_summary(ch),
-        "bfd": lambda: bfd.bfd_summary(t_us, ch, setup="am50_right_anterior"),
-        "vc_local + risk": lambda: vc_local.vc_local_summary(
-            hist, d0, risk.DEFAULT_RISK_CURVE, cfc
-        ),
-        "stages": lambda: stages.stages_summary(windows),
-        "shot_summary (all)": lambda: solver_report.shot_summary(*timer.last["summary"][0]),
+    parts = {
+        "peaks": (summary_module, "all_peaks"),
+        "fits": (summary_module, "fit_channels"),
+        "attenuation": (summary_module, "attenuation_summary"),
+        "bfd": (summary_module, "bfd_summary"),
+        "vc_local + risk": (summary_module, "vc_local_summary"),
+        "stages": (stages, "stages_summary"),
     }
-    out = {}
-    for name, fn in parts.items():
-        times = []
-        for _ in range(repeats):
+    rows: dict[str, list[float]] = {"histories (channels, VC(t))": [], "shot_summary (all)": []}
+    for _ in range(repeats):
+        t = CLOCK()
+        solver_report.shot_histories(*timer.last["histories"][0])
+        rows["histories (channels, VC(t))"].append(CLOCK() - t)
+        with _Timer(parts) as inner:
             t = CLOCK()
-            fn()
-            times.append(CLOCK() - t)
-        out[name] = 1e3 * statistics.median(times)
-    return out
+            solver_report.shot_summary(*timer.last["summary"][0])
+            rows["shot_summary (all)"].append(CLOCK() - t)
+        for name, spent in inner.spent.items():
+            rows.setdefault(name, []).append(spent)
+    return {name: 1e3 * statistics.median(v) for name, v in rows.items()}
 
 
 def subsystem_figures(repeats: int = 200) -> dict[str, dict[str, Any]] | str:
