@@ -21,7 +21,11 @@ $(VENV)/.installed: pyproject.toml | $(BIN)/python
 install: $(VENV)/.installed
 
 run: install
-	@$(BIN)/babt keys create --tenant local | tee /dev/stderr | awk '{print $$NF}' > .babt_key
+	@if $(BIN)/babt keys check --file .babt_key --tenant local >/dev/null 2>&1; then \
+		echo "API key in .babt_key is still valid: reusing it"; \
+	else \
+		$(BIN)/babt keys create --tenant local | tee /dev/stderr | awk '{print $$NF}' > .babt_key; \
+	fi
 	@echo "API key saved in .babt_key; serving on http://127.0.0.1:$(PORT) (Ctrl-C stops)"
 	$(BIN)/babt serve --host 127.0.0.1 --port $(PORT) --workers 2
 

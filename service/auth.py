@@ -19,7 +19,7 @@ from .problems import Problem
 from .tenants.service import hash_key, tenant_for_key
 
 _CHALLENGE = {"WWW-Authenticate": 'Bearer realm="babt"'}
-CACHE_SECONDS = 30.0
+CACHE_SECONDS = 5.0
 _CACHE_MAX = 10_000
 _cache: dict[str, tuple[float, TenantRef]] = {}
 _cache_lock = threading.Lock()

@@ -1,7 +1,9 @@
-"""The ``babt`` command line: ``serve``, ``worker``, ``keys create``; ``run``, ``compare``,
+"""The ``babt`` command line: ``serve``, ``worker``, ``keys create|list|revoke|rotate|check``;
+``run``, ``compare``,
 ``effects`` and ``paper`` belong to the solver (``solver.cli``) and are handed over unchanged.
 
-Exit status 0 on success; on bad input a one-line error on stderr and status 2.
+Exit status 0 on success; on bad input a one-line error on stderr and status 2; ``keys check``
+answers 1 when the key it was given is not (or no longer) valid.
 """
 
 from __future__ import annotations
@@ -13,6 +15,13 @@ import signal
 import sys
 import threading
 from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from sqlalchemy.orm import Session
+
+    from .tenants.service import KeyInfo
 
 SOLVER_COMMANDS = {
     "run": "run_command",
@@ -58,6 +67,15 @@ def build_parser() -> argparse.ArgumentParser:
     keys_sub = keys.add_subparsers(dest="keys_command", required=True, parser_class=_Parser)
     create = keys_sub.add_parser("create", help="create a key (and the tenant if new)")
     create.add_argument("--tenant", required=True)
+    listing = keys_sub.add_parser("list", help="every key: id, tenant, prefix, created, revoked")
+    listing.add_argument("--tenant", default=None)
+    revoke = keys_sub.add_parser("revoke", help="revoke a key (by id or prefix, see list)")
+    revoke.add_argument("key_id", metavar="KEY_ID")
+    rotate = keys_sub.add_parser("rotate", help="a new key for a tenant; its old ones revoked")
+    rotate.add_argument("--tenant", required=True)
+    check = keys_sub.add_parser("check", help="exit 0 when the key in FILE is valid, else 1")
+    check.add_argument("--file", required=True, help="a file holding the key (e.g. .babt_key)")
+    check.add_argument("--tenant", default=None, help="and it must belong to this tenant")
 
     for name in SOLVER_COMMANDS:
         sub.add_parser(name, help=f"solver command (babt {name} --help)", add_help=False)
@@ -81,7 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return serve(args.host, args.port, args.workers)
         if args.command == "worker":
             return work(args.concurrency)
-        return create_key(args.tenant)
+        return keys_command(args)
     except _StartError as exc:
         print(f"babt {args.command}: {exc}", file=sys.stderr)
         return 2
@@ -118,16 +136,75 @@ def _line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-def create_key(tenant: str) -> int:
-    from .tenants.service import create_api_key
-
+def _tenant_name(tenant: str) -> str:
     if not tenant.strip() or len(tenant) > 100:
         raise _StartError("--tenant must be 1 to 100 characters")
+    return tenant.strip()
+
+
+def keys_command(args: argparse.Namespace) -> int:
+    """``babt keys create|list|revoke|rotate|check``."""
+    from .tenants import service as keys
+
     _settings, db = _prepared_database()
-    with db.session(write=True) as session:
-        _tenant, key = create_api_key(session, tenant_name=tenant.strip())
-    db.dispose()
-    print(f"API key for tenant {tenant.strip()}: {key}")
+    try:
+        with db.session(write=True) as session:
+            if args.keys_command == "create":
+                name = _tenant_name(args.tenant)
+                _tenant, key = keys.create_api_key(session, tenant_name=name)
+                print(f"API key for tenant {name}: {key}")
+            elif args.keys_command == "list":
+                _print_keys(keys.list_api_keys(session, tenant_name=args.tenant))
+            elif args.keys_command == "revoke":
+                info, now = keys.revoke_api_key(session, key_id=args.key_id)
+                what = "revoked" if now else "was already revoked"
+                print(f"API key {info.id} ({info.prefix}...) of tenant {info.tenant} {what}")
+            elif args.keys_command == "rotate":
+                name = _tenant_name(args.tenant)
+                key, revoked = keys.rotate_api_key(session, tenant_name=name)
+                ids = ", ".join(map(str, revoked)) or "none"
+                print(f"revoked keys: {ids}; new API key for tenant {name}: {key}")
+            else:
+                return _check_key(session, args.file, args.tenant)
+    except keys.NoSuchKey as exc:
+        raise _StartError(str(exc)) from None
+    finally:
+        db.dispose()
+    return 0
+
+
+def _print_keys(rows: Sequence[KeyInfo]) -> None:
+    from .db import iso_utc
+
+    header = ("id", "tenant", "prefix", "created", "revoked")
+    table = [header] + [
+        (
+            str(r.id),
+            r.tenant,
+            r.prefix,
+            iso_utc(r.created_at) or "",
+            iso_utc(r.revoked_at) or "-",
+        )
+        for r in rows
+    ]
+    widths = [max(len(row[i]) for row in table) for i in range(len(header))]
+    for row in table:
+        print("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip())
+
+
+def _check_key(session: Session, path: str, tenant: str | None) -> int:
+    from .tenants.service import tenant_for_key
+
+    try:
+        key = Path(path).read_text(encoding="utf-8").strip()
+    except OSError as exc:
+        print(f"babt keys check: {path}: {exc.strerror}", file=sys.stderr)
+        return 1
+    owner = tenant_for_key(session, key=key) if key else None
+    if owner is None or (tenant is not None and owner.name != tenant.strip()):
+        print(f"babt keys check: the key in {path} is not a valid key", file=sys.stderr)
+        return 1
+    print(f"the key in {path} is valid (tenant {owner.name})")
     return 0
 
 
