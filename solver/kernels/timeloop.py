@@ -255,6 +255,15 @@ def _damping_factors(alpha, dtv):
     return 1.0, 1.0
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _kicked(v_old, force, inertia, fixed, prescribed, c1, c2, dtv):
+    """The velocity at n+1/2 of one degree of freedom (the module's update, or its
+    prescribed value when it is fixed)."""
+    if fixed != 0.0:
+        return prescribed
+    return (c1 * v_old + dtv * force / inertia) * c2
+
+
 @numba.njit(cache=True, nogil=True)
 def drift_laminate(laminate, dt, dtv, kinetic):
     """Laminate velocities to n+1/2 and positions to n+1; returns (kinetic, rod work).
@@ -269,19 +278,16 @@ def drift_laminate(laminate, dt, dtv, kinetic):
     for i in range(position.shape[0]):
         for c in range(2):
             v_old = velocity[i, c]
-            if fixed[i, c] != 0.0:
-                v_new = laminate.prescribed_velocity[i, c]
-            else:
-                v_new = (c1 * v_old + dtv * force[i, c] / mass[i]) * c2
+            prescribed = laminate.prescribed_velocity[i, c]
+            v_new = _kicked(v_old, force[i, c], mass[i], fixed[i, c], prescribed, c1, c2, dtv)
             kinetic += 0.5 * mass[i] * v_old * v_new
             w_rod += laminate.rod_force[i, c] * 0.5 * (v_old + v_new) * dtv
             velocity[i, c] = v_new
             position[i, c] += dt * v_new
         w_old = laminate.rotation_rate[i]
-        if fixed[i, 2] != 0.0:
-            w_new = laminate.prescribed_velocity[i, 2]
-        else:
-            w_new = (c1 * w_old + dtv * laminate.moment[i] / laminate.rotary_inertia[i]) * c2
+        inertia = laminate.rotary_inertia[i]
+        prescribed = laminate.prescribed_velocity[i, 2]
+        w_new = _kicked(w_old, laminate.moment[i], inertia, fixed[i, 2], prescribed, c1, c2, dtv)
         kinetic += 0.5 * laminate.rotary_inertia[i] * w_old * w_new
         laminate.rotation_rate[i] = w_new
         laminate.rotation[i] += dt * w_new
@@ -297,10 +303,8 @@ def drift_body(body, dt, dtv, kinetic):
     for i in range(position.shape[0]):
         for c in range(2):
             v_old = velocity[i, c]
-            if fixed[i, c] != 0.0:
-                v_new = body.prescribed_velocity[i, c]
-            else:
-                v_new = (c1 * v_old + dtv * force[i, c] / mass[i]) * c2
+            prescribed = body.prescribed_velocity[i, c]
+            v_new = _kicked(v_old, force[i, c], mass[i], fixed[i, c], prescribed, c1, c2, dtv)
             kinetic += 0.5 * mass[i] * v_old * v_new
             velocity[i, c] = v_new
             position[i, c] += dt * v_new
