@@ -103,7 +103,8 @@ def validation_errors(errors: list[dict[str, Any]]) -> list[dict[str, str]]:
         if loc and loc[0] in ("body", "query", "path", "header"):
             loc = loc[1:]
         message = "unknown field" if err.get("type") == "extra_forbidden" else err.get("msg", "")
-        out.append({"field": error_field(loc), "message": str(message)})
+        message = str(message).removeprefix("Value error, ")
+        out.append({"field": error_field(loc), "message": message})
     return out
 
 
@@ -165,6 +166,20 @@ def install(app: FastAPI) -> None:
             instance=request.url.path,
             slug="database-unavailable",
             headers={"Retry-After": "5"},
+        )
+
+    @app.exception_handler(sa_exc.DataError)
+    async def _unstorable(request: Request, exc: Exception) -> JSONResponse:
+        # A value the database refuses (out of an INTEGER's range, a NUL in text) that no
+        # field type caught: still the client's input, never a 500.
+        log.warning("database refused a value on %s: %s", request.url.path, type(exc).__name__)
+        detail = "a value is out of range or holds a character the database cannot store"
+        return problem_response(
+            422,
+            detail,
+            instance=request.url.path,
+            slug="validation-error",
+            errors=[{"field": "(request)", "message": detail}],
         )
 
     @app.exception_handler(Exception)

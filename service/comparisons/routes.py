@@ -6,6 +6,7 @@ from fastapi import APIRouter, Response
 
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
+from ..fields import PathId, QueryText
 from . import service
 from .schemas import ComparisonIn, ComparisonOut
 
@@ -25,7 +26,7 @@ def submit_comparison(
 
 @router.get("/{comparison_id}", response_model=ComparisonOut)
 def get_comparison(
-    comparison_id: str, tenant: CurrentTenant, session: ReadSession
+    comparison_id: PathId, tenant: CurrentTenant, session: ReadSession
 ) -> ComparisonOut:
     """Status, and once succeeded: ``metrics`` per channel (with per-window metrics),
     ``failures`` and ``diagnosis`` (API.md)."""
@@ -38,7 +39,7 @@ def get_comparison(
     responses={200: {"content": {"image/png": {}}}},
 )
 def get_plot(
-    comparison_id: str, tenant: CurrentTenant, session: ReadSession, channel: str | None = None
+    comparison_id: PathId, tenant: CurrentTenant, session: ReadSession, channel: QueryText = None
 ) -> Response:
     """PNG of one channel (default: the first compared): model vs test with the repeats'
     spread, the residual with the noise band, and the flagged windows; 409 while not done."""

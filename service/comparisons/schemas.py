@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from solver.spec import JobSpec
 from solver.validation.channelset import MAX_CHANNELS
 
+from ..fields import Text
 from ..jobs.schemas import Status
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
@@ -16,7 +17,7 @@ Window = tuple[Finite, Finite | None]
 """``[start_us, end_us]``, half-open; ``end_us`` null: to the end of the common span."""
 Windows = (
     Annotated[list[Window], Field(max_length=32)]
-    | Annotated[dict[str, Window], Field(max_length=32)]
+    | Annotated[dict[Text, Window], Field(max_length=32)]
 )
 
 
@@ -26,17 +27,17 @@ class ComparisonOptions(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    channels: Annotated[list[str], Field(min_length=1, max_length=MAX_CHANNELS)] | None = None
+    channels: Annotated[list[Text], Field(min_length=1, max_length=MAX_CHANNELS)] | None = None
     windows: Windows | None = None
     shot: Annotated[int, Field(ge=1, le=20)] = 1
     diagnose: bool = False
-    candidates: Annotated[list[str], Field(min_length=1, max_length=64)] | None = None
+    candidates: Annotated[list[Text], Field(min_length=1, max_length=64)] | None = None
 
 
 class ComparisonIn(ComparisonOptions):
-    measurement_id: str
+    measurement_id: Text
     spec: JobSpec | None = None
-    job_id: str | None = None
+    job_id: Text | None = None
 
 
 class ComparisonOut(BaseModel):

@@ -12,6 +12,7 @@ from solver.spec import JobSpec
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
 from ..engine import histories as hist_codec
+from ..fields import INT32_MAX, PathId, QueryText
 from . import service
 from .schemas import HistoryFormat, JobOut, JobPage, Status
 
@@ -50,30 +51,30 @@ def list_jobs(
 
 
 @router.get("/{job_id}", response_model=JobOut)
-def get_job(job_id: str, tenant: CurrentTenant, session: ReadSession) -> JobOut:
+def get_job(job_id: PathId, tenant: CurrentTenant, session: ReadSession) -> JobOut:
     return JobOut.of(service.get_job(session, tenant_id=tenant.id, job_id=job_id))
 
 
 @router.delete("/{job_id}", response_model=JobOut)
-def cancel_job(job_id: str, tenant: CurrentTenant, db: DatabaseDep) -> JobOut:
+def cancel_job(job_id: PathId, tenant: CurrentTenant, db: DatabaseDep) -> JobOut:
     """Cancel a queued or running job; a running one stops at its next heartbeat."""
     return JobOut.of(service.cancel_job(db, tenant_id=tenant.id, job_id=job_id))
 
 
 @router.get("/{job_id}/result")
-def get_result(job_id: str, tenant: CurrentTenant, session: ReadSession) -> Any:
+def get_result(job_id: PathId, tenant: CurrentTenant, session: ReadSession) -> Any:
     """The result of RESULT.md; 409 problem+json while the job has not succeeded."""
     return JSONResponse(service.get_result(session, tenant_id=tenant.id, job_id=job_id))
 
 
 @router.get("/{job_id}/histories")
 def get_histories(
-    job_id: str,
+    job_id: PathId,
     tenant: CurrentTenant,
     session: ReadSession,
-    channels: str | None = None,
+    channels: QueryText = None,
     format: HistoryFormat = "json",
-    shot: Annotated[int, Query(ge=1)] = 1,
+    shot: Annotated[int, Query(ge=1, le=INT32_MAX)] = 1,
 ) -> Any:
     """Time histories of shot ``shot`` (SI units): JSON, the measurement CSV, or NumPy npz."""
     names = [c.strip() for c in channels.split(",") if c.strip()] if channels else None

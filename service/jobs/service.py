@@ -23,6 +23,7 @@ from ..engine import histories as hist_codec
 from ..engine import queue
 from ..engine.models import SUCCEEDED, WAITING, History, Job, Result
 from ..engine.simulation import KIND as SIMULATION
+from ..fields import check_text
 from ..problems import Problem
 
 MAX_PAGE = 200
@@ -39,6 +40,7 @@ def submit_simulation(
     body = spec.model_dump(mode="json", exclude_unset=True)
     request_sha = hashlib.sha256(rfc8785.dumps(body)).hexdigest()
     if idempotency_key is not None:
+        check_text("Idempotency-Key", idempotency_key)
         if not 1 <= len(idempotency_key) <= 200:
             raise Problem(
                 422, "Idempotency-Key must be 1 to 200 characters", slug="validation-error"

@@ -18,6 +18,7 @@ from solver.validation.channelset import MAX_UPLOAD_BYTES
 
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
+from ..fields import PathId, check_text
 from ..problems import Problem, validation_errors
 from . import json_channels, service
 from .schemas import MeasurementJsonIn, MeasurementOut
@@ -113,7 +114,7 @@ async def _from_multipart(request: Request, tenant_id: int, db: Any) -> Measurem
         if len(data) > MAX_UPLOAD_BYTES:
             raise service.too_large(len(data), filename)
         fields = {k: form.get(k) for k in ("mapping", "name", "format")}
-        texts = {k: v if isinstance(v, str) else None for k, v in fields.items()}
+        texts = {k: check_text(k, v if isinstance(v, str) else None) for k, v in fields.items()}
     finally:
         await form.close()
     mapping = service.parse_mapping(texts["mapping"])
@@ -186,7 +187,7 @@ async def _from_json(request: Request, tenant_id: int, db: Any) -> MeasurementOu
 
 @router.get("/{measurement_id}", response_model=MeasurementOut)
 def get_measurement(
-    measurement_id: str, tenant: CurrentTenant, session: ReadSession
+    measurement_id: PathId, tenant: CurrentTenant, session: ReadSession
 ) -> MeasurementOut:
     """The measurement and its channels (name, SI unit, samples, time span, CFC, sigma,
     repeats, missing samples)."""

@@ -8,6 +8,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from solver.validation.channelset import MAX_SAMPLES
 
+from ..fields import Text
+
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
@@ -19,7 +21,7 @@ class ChannelIn(_Strict):
     """One channel: SI or any accepted unit (FORMATS.md); ``null`` values are missing samples."""
 
     name: Annotated[str, Field(min_length=1, max_length=80)]
-    unit: Annotated[str, Field(max_length=16)]
+    unit: Annotated[Text, Field(max_length=16)]
     time_s: Annotated[list[Finite], Field(min_length=2, max_length=MAX_SAMPLES)]
     values: Annotated[list[Finite | None], Field(min_length=2, max_length=MAX_SAMPLES)]
     cfc: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
@@ -28,7 +30,7 @@ class ChannelIn(_Strict):
 
 
 class MeasurementJsonIn(_Strict):
-    name: Annotated[str, Field(max_length=200)] | None = None
+    name: Annotated[Text, Field(max_length=200)] | None = None
     channels: Annotated[list[ChannelIn], Field(min_length=1)]
 
 

@@ -22,6 +22,7 @@ from solver.validation.io.readers import FORMATS
 
 from ..db import Database, iso_utc, utcnow
 from ..engine import queue
+from ..fields import NUL_MESSAGE
 from ..problems import Problem
 from . import codec
 from .models import Measurement, MeasurementChannel
@@ -46,11 +47,23 @@ def parse_mapping(text: str | None) -> dict[str, Any] | None:
         return None
     try:
         mapping = json.loads(text)
+        if _has_nul(mapping):
+            raise _field_problem("mapping", NUL_MESSAGE)
     except ValueError as exc:
         raise _field_problem("mapping", f"not valid JSON: {exc}") from None
     if not isinstance(mapping, dict):
         raise _field_problem("mapping", "must be a JSON object from file channels to ours")
     return mapping
+
+
+def _has_nul(node: Any) -> bool:
+    if isinstance(node, str):
+        return "\x00" in node
+    if isinstance(node, dict):
+        return any(_has_nul(k) or _has_nul(v) for k, v in node.items())
+    if isinstance(node, list):
+        return any(_has_nul(v) for v in node)
+    return False
 
 
 def _field_problem(field: str, message: str) -> Problem:

@@ -6,6 +6,7 @@ from fastapi import APIRouter, Response
 
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
+from ..fields import PathCount, PathId
 from . import service
 from .schemas import RevisionIn, RevisionOut, StudyIn, StudyOut
 
@@ -23,14 +24,14 @@ def create_study(
 
 
 @router.get("/{study_id}", response_model=StudyOut)
-def get_study(study_id: str, tenant: CurrentTenant, session: ReadSession) -> StudyOut:
+def get_study(study_id: PathId, tenant: CurrentTenant, session: ReadSession) -> StudyOut:
     """Every revision with its status, metrics and score, and the error history table."""
     return service.describe(session, tenant_id=tenant.id, study_id=study_id)
 
 
 @router.post("/{study_id}/revisions", status_code=202, response_model=RevisionOut)
 def add_revision(
-    study_id: str, body: RevisionIn, tenant: CurrentTenant, db: DatabaseDep, response: Response
+    study_id: PathId, body: RevisionIn, tenant: CurrentTenant, db: DatabaseDep, response: Response
 ) -> RevisionOut:
     """Queue the next revision: revision 0's spec with ``spec_patch`` merged (RFC 7386) and
     ``effects`` added; a merged spec that breaks a rule is a 422 naming the field."""
@@ -40,7 +41,9 @@ def add_revision(
 
 
 @router.get("/{study_id}/revisions/{n}", response_model=RevisionOut)
-def get_revision(study_id: str, n: int, tenant: CurrentTenant, session: ReadSession) -> RevisionOut:
+def get_revision(
+    study_id: PathId, n: PathCount, tenant: CurrentTenant, session: ReadSession
+) -> RevisionOut:
     return service.describe_revision(session, tenant_id=tenant.id, study_id=study_id, n=n)
 
 
@@ -49,7 +52,9 @@ def get_revision(study_id: str, n: int, tenant: CurrentTenant, session: ReadSess
     response_class=Response,
     responses={200: {"content": {"image/png": {}}}},
 )
-def get_error_history_png(study_id: str, tenant: CurrentTenant, session: ReadSession) -> Response:
+def get_error_history_png(
+    study_id: PathId, tenant: CurrentTenant, session: ReadSession
+) -> Response:
     """PNG of NRMSE per channel against revision number; 409 until a revision is scored."""
     png = service.error_history_png(session, tenant_id=tenant.id, study_id=study_id)
     return Response(png, media_type="image/png")

@@ -10,6 +10,7 @@ from solver.spec import EffectUse, JobSpec
 from solver.validation.channelset import MAX_CHANNELS
 
 from ..comparisons.schemas import Windows
+from ..fields import Text
 from ..jobs.schemas import Status
 
 
@@ -19,10 +20,10 @@ class StudyIn(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    measurement_id: str
+    measurement_id: Text
     spec: JobSpec
-    name: Annotated[str, Field(max_length=200)] | None = None
-    channels: Annotated[list[str], Field(min_length=1, max_length=MAX_CHANNELS)] | None = None
+    name: Annotated[Text, Field(max_length=200)] | None = None
+    channels: Annotated[list[Text], Field(min_length=1, max_length=MAX_CHANNELS)] | None = None
     windows: Windows | None = None
     shot: Annotated[int, Field(ge=1, le=20)] = 1
 
@@ -35,7 +36,7 @@ class RevisionIn(BaseModel):
 
     effects: Annotated[list[EffectUse], Field(max_length=32)] = Field(default_factory=list)
     spec_patch: dict[str, Any] | None = None
-    note: Annotated[str, Field(max_length=2000)] | None = None
+    note: Annotated[Text, Field(max_length=2000)] | None = None
 
 
 class Score(BaseModel):
