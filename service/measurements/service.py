@@ -22,7 +22,7 @@ from solver.validation.io.readers import FORMATS
 
 from ..db import Database, iso_utc, utcnow
 from ..engine import queue
-from ..fields import NUL_MESSAGE
+from ..fields import NUL_MESSAGE, channel_error
 from ..problems import Problem
 from . import codec
 from .models import Measurement, MeasurementChannel
@@ -124,6 +124,24 @@ def measurement_problem(exc: MeasurementError) -> Problem:
     )
 
 
+def check_model_channels(
+    channels: ChannelSet, mapping: dict[str, Any] | None, *, json_upload: bool
+) -> None:
+    """A 422 naming the first channel that no model has (a comparison could never use it):
+    its ``channels[i].name``, the ``mapping`` entry that named it, or the file."""
+    for i, name in enumerate(channels.names):
+        message = channel_error(name)
+        if message is None:
+            continue
+        field = f"channels[{i}].name" if json_upload else "file"
+        for key, target in (mapping or {}).items():
+            to = target.get("channel") if isinstance(target, dict) else target
+            if isinstance(to, str) and to.split("#")[0] == name:
+                field = f"mapping[{key!r}]"
+                break
+        raise _field_problem(field, message)
+
+
 def store(
     db: Database,
     *,
@@ -135,7 +153,9 @@ def store(
     sha256: str,
     mapping: dict[str, Any] | None,
 ) -> str:
-    """Write the measurement and every channel in one transaction; returns its id."""
+    """Write the measurement and every channel in one transaction; returns its id. A channel
+    the model does not have is a 422 (nothing is stored)."""
+    check_model_channels(channels, mapping, json_upload=format == "json")
     measurement_id = queue.new_job_id()
     rows = codec.encode(measurement_id, channels)
     with db.write() as conn:

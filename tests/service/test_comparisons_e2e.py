@@ -153,19 +153,14 @@ def test_comparison_with_spec_then_with_job_id(
     children = client.get("/v1/jobs", params={"limit": 200}, headers=auth(key)).json()["items"]
     assert sum(j["kind"] == "simulation" for j in children) == 1
 
-    # A channel the model does not have: the comparison fails at once with a clear reason.
-    other = upload(client, key, measurement_csv(extra_channel="gauge.disp"))
+    # A channel the model does not have is refused at upload (a 422 naming it), so that no
+    # comparison of it can be queued only to fail in the worker.
     r = client.post(
-        "/v1/comparisons",
-        json={"measurement_id": other, "job_id": body["model_job_id"]},
+        "/v1/measurements",
+        files={"file": ("test.csv", measurement_csv(extra_channel="gauge.disp").encode())},
         headers=auth(key),
     )
-    failed = wait_done(client, key, r.headers["location"], timeout=60)
-    assert failed["status"] == "failed" and failed["metrics"] is None
-    assert failed["error"]["reason"] == "comparison_error"
-    assert "gauge.disp" in failed["error"]["message"]
-    parent = client.get(f"/v1/jobs/{failed['job_id']}", headers=auth(key)).json()
-    assert parent["attempts"] == 1  # deterministic: not retried
+    assert r.status_code == 422 and "gauge.disp" in r.json()["detail"], r.text
 
 
 def test_diagnosis_fans_out_as_child_jobs(

@@ -89,3 +89,38 @@ def test_nul_in_a_path_id_is_a_422(
     client: Any, tenant: tuple[int, str], path: str, field: str
 ) -> None:
     assert fields(problem(client.get(path, headers=auth(tenant[1])), 422)) == [field]
+
+
+def test_a_channel_the_model_does_not_have_is_refused_at_upload(
+    client: Any, tenant: tuple[int, str]
+) -> None:
+    h = auth(tenant[1])
+    channel = {"name": "nosuch.channel", "unit": "mm", "time_s": [0, 1e-6], "values": [0, 1]}
+    r = client.post("/v1/measurements", json={"channels": [channel]}, headers=h)
+    body = problem(r, 422)
+    assert fields(body) == ["channels[0].name"] and "nosuch.channel" in body["detail"]
+    r = client.post(
+        "/v1/measurements",
+        files={"file": ("m.csv", TINY_CSV)},
+        data={"mapping": json.dumps({"bfd": "../../x"})},
+        headers=h,
+    )
+    body = problem(r, 422)
+    assert fields(body) == ["mapping['bfd']"] and "../../x" in body["detail"]
+    csv = TINY_CSV.replace("bfd [mm]", "gauge.disp [mm]")
+    r = client.post("/v1/measurements", files={"file": ("m.csv", csv)}, headers=h)
+    assert "gauge.disp" in problem(r, 422)["detail"]
+
+
+def test_sequence_channels_stay_valid(client: Any, tenant: tuple[int, str]) -> None:
+    h = auth(tenant[1])
+    channels = [
+        {"name": f"shot{k}.bfd", "unit": "mm", "time_s": [0, 1e-6], "values": [0, 1]}
+        for k in (1, 2)
+    ]
+    r = client.post("/v1/measurements", json={"channels": channels}, headers=h)
+    assert r.status_code == 201, r.text
+    assert [c["name"] for c in r.json()["channels"]] == ["shot1.bfd", "shot2.bfd"]
+    channels[0]["name"] = "shot0.bfd"
+    r = client.post("/v1/measurements", json={"channels": channels}, headers=h)
+    assert fields(problem(r, 422)) == ["channels[0].name"]
