@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Response
+from typing import Annotated
 
+from fastapi import APIRouter, Header, Request, Response
+
+from .. import idempotency
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
 from ..fields import PathId, QueryText
@@ -15,11 +18,19 @@ router = APIRouter(prefix="/v1/comparisons", tags=["comparisons"])
 
 @router.post("", status_code=202, response_model=ComparisonOut)
 def submit_comparison(
-    body: ComparisonIn, tenant: CurrentTenant, db: DatabaseDep, response: Response
+    body: ComparisonIn,
+    tenant: CurrentTenant,
+    db: DatabaseDep,
+    request: Request,
+    response: Response,
+    idempotency_key: Annotated[str | None, Header()] = None,
 ) -> ComparisonOut:
     """Queue a comparison of a model (``spec``, run as a child job, or ``job_id``, a succeeded
     run) with a measurement; poll the ``Location`` for its status and report."""
-    c = service.submit(db, tenant_id=tenant.id, body=body)
+    idem = idempotency.claim(
+        tenant.id, request.url.path, idempotency_key, body.model_dump(mode="json")
+    )
+    c = service.submit(db, tenant_id=tenant.id, body=body, idem=idem)
     response.headers["Location"] = f"/v1/comparisons/{c.id}"
     return c
 

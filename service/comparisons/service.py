@@ -18,6 +18,7 @@ from sqlalchemy.orm import Session
 from solver.result import Histories
 from solver.spec import JobSpec, spec_sha256
 
+from .. import idempotency
 from ..db import Database, iso_utc, utcnow
 from ..engine import queue
 from ..engine.models import SUCCEEDED, WAITING, Job, Result
@@ -120,7 +121,14 @@ def spec_body(spec: JobSpec) -> tuple[dict[str, Any], str]:
     return spec.model_dump(mode="json", exclude_unset=True), spec_sha256(spec)
 
 
-def submit(db: Database, *, tenant_id: int, body: ComparisonIn) -> ComparisonOut:
+def submit(
+    db: Database, *, tenant_id: int, body: ComparisonIn, idem: idempotency.Claim | None = None
+) -> ComparisonOut:
+    """Queue the comparison; with an Idempotency-Key already used, the first one's answer."""
+    done = idempotency.replay(db, idem)
+    if done is not None:
+        with db.session() as session:
+            return describe(session, tenant_id=tenant_id, comparison_id=done)
     if (body.spec is None) == (body.job_id is None):
         raise _field(422, "spec", "give either 'spec' (a model to run) or 'job_id' (a run)")
     with db.session() as session:
@@ -132,16 +140,23 @@ def submit(db: Database, *, tenant_id: int, body: ComparisonIn) -> ComparisonOut
         if body.job_id is not None:
             check_model_job(session, tenant_id=tenant_id, job_id=body.job_id)
     spec, digest = spec_body(body.spec) if body.spec is not None else (None, None)
-    with db.write() as conn:
-        comparison_id = insert(
-            conn,
-            tenant_id=tenant_id,
-            measurement_id=m.id,
-            options=options,
-            spec=spec,
-            spec_digest=digest,
-            model_job_id=body.job_id,
-        )
+    try:
+        with db.write() as conn:
+            comparison_id = insert(
+                conn,
+                tenant_id=tenant_id,
+                measurement_id=m.id,
+                options=options,
+                spec=spec,
+                spec_digest=digest,
+                model_job_id=body.job_id,
+            )
+            idempotency.record(conn, idem, comparison_id)
+    except sa.exc.IntegrityError:  # the same key at the same time: answer as its replay
+        done = idempotency.replay(db, idem)
+        if done is None:
+            raise
+        comparison_id = done
     with db.session() as session:
         return describe(session, tenant_id=tenant_id, comparison_id=comparison_id)
 

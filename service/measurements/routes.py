@@ -16,6 +16,7 @@ from starlette.datastructures import UploadFile
 
 from solver.validation.channelset import MAX_UPLOAD_BYTES
 
+from .. import idempotency
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
 from ..fields import PathId, check_text
@@ -119,8 +120,13 @@ async def _from_multipart(request: Request, tenant_id: int, db: Any) -> Measurem
         await form.close()
     mapping = service.parse_mapping(texts["mapping"])
     fmt = texts["format"] or None
+    asked = {"file_sha256": service.sha256_bytes(data), "filename": filename, **texts}
+    idem = _claim(request, tenant_id, asked)
 
     def parse_and_store() -> MeasurementOut:
+        done = idempotency.replay(db, idem)
+        if done is not None:
+            return _described(db, tenant_id, done)
         channels = service.read_upload(data, filename=filename, mapping=mapping, format=fmt)
         m_id = service.store(
             db,
@@ -131,6 +137,7 @@ async def _from_multipart(request: Request, tenant_id: int, db: Any) -> Measurem
             source_filename=filename,
             sha256=service.sha256_bytes(data),
             mapping=mapping,
+            idem=idem,
         )
         with db.session() as session:
             return service.out(
@@ -144,10 +151,24 @@ def _refuse_constant(name: str) -> float:
     raise ValueError(f"{name} is not a JSON number")
 
 
+def _claim(request: Request, tenant_id: int, asked: Any) -> idempotency.Claim | None:
+    key = request.headers.get("idempotency-key")
+    return idempotency.claim(tenant_id, request.url.path, key, asked)
+
+
+def _described(db: Any, tenant_id: int, measurement_id: str) -> MeasurementOut:
+    with db.session() as session:
+        return service.describe(session, tenant_id=tenant_id, measurement_id=measurement_id)
+
+
 async def _from_json(request: Request, tenant_id: int, db: Any) -> MeasurementOut:
     raw = await request.body()
+    idem = _claim(request, tenant_id, raw)
 
     def parse_and_store() -> MeasurementOut:
+        done = idempotency.replay(db, idem)
+        if done is not None:
+            return _described(db, tenant_id, done)
         try:
             data = json.loads(raw, parse_constant=_refuse_constant)
         except ValueError as exc:
@@ -177,6 +198,7 @@ async def _from_json(request: Request, tenant_id: int, db: Any) -> MeasurementOu
             source_filename=None,
             sha256=service.sha256_json(data),
             mapping=None,
+            idem=idem,
         )
         with db.session() as session:
             m = service.get_measurement(session, tenant_id=tenant_id, measurement_id=m_id)

@@ -20,6 +20,7 @@ from solver.validation import MeasurementError, read_measurement
 from solver.validation.channelset import MAX_UPLOAD_BYTES, ChannelSet
 from solver.validation.io.readers import FORMATS
 
+from .. import idempotency
 from ..db import Database, iso_utc, utcnow
 from ..engine import queue
 from ..fields import NUL_MESSAGE, channel_error
@@ -152,12 +153,46 @@ def store(
     source_filename: str | None,
     sha256: str,
     mapping: dict[str, Any] | None,
+    idem: idempotency.Claim | None = None,
 ) -> str:
     """Write the measurement and every channel in one transaction; returns its id. A channel
     the model does not have is a 422 (nothing is stored)."""
     check_model_channels(channels, mapping, json_upload=format == "json")
     measurement_id = queue.new_job_id()
     rows = codec.encode(measurement_id, channels)
+    try:
+        _insert(
+            db,
+            tenant_id,
+            measurement_id,
+            rows,
+            name,
+            format,
+            source_filename,
+            sha256,
+            mapping,
+            idem,
+        )
+    except sa.exc.IntegrityError:  # the same key at the same time: answer as its replay
+        done = idempotency.replay(db, idem)
+        if done is None:
+            raise
+        return done
+    return measurement_id
+
+
+def _insert(
+    db: Database,
+    tenant_id: int,
+    measurement_id: str,
+    rows: list[dict[str, Any]],
+    name: str | None,
+    format: str,
+    source_filename: str | None,
+    sha256: str,
+    mapping: dict[str, Any] | None,
+    idem: idempotency.Claim | None,
+) -> None:
     with db.write() as conn:
         conn.execute(
             MEASUREMENTS.insert().values(
@@ -173,7 +208,7 @@ def store(
             )
         )
         conn.execute(CHANNELS.insert(), rows)
-    return measurement_id
+        idempotency.record(conn, idem, measurement_id)
 
 
 def sha256_bytes(data: bytes) -> str:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Response
+from typing import Annotated
 
+from fastapi import APIRouter, Header, Request, Response
+
+from .. import idempotency
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
 from ..fields import PathCount, PathId
@@ -15,10 +18,18 @@ router = APIRouter(prefix="/v1/studies", tags=["studies"])
 
 @router.post("", status_code=201, response_model=StudyOut)
 def create_study(
-    body: StudyIn, tenant: CurrentTenant, db: DatabaseDep, response: Response
+    body: StudyIn,
+    tenant: CurrentTenant,
+    db: DatabaseDep,
+    request: Request,
+    response: Response,
+    idempotency_key: Annotated[str | None, Header()] = None,
 ) -> StudyOut:
     """A study of one measurement; revision 0 (the spec as given) is queued to run and score."""
-    study = service.create(db, tenant_id=tenant.id, body=body)
+    idem = idempotency.claim(
+        tenant.id, request.url.path, idempotency_key, body.model_dump(mode="json")
+    )
+    study = service.create(db, tenant_id=tenant.id, body=body, idem=idem)
     response.headers["Location"] = f"/v1/studies/{study.id}"
     return study
 
@@ -31,11 +42,20 @@ def get_study(study_id: PathId, tenant: CurrentTenant, session: ReadSession) -> 
 
 @router.post("/{study_id}/revisions", status_code=202, response_model=RevisionOut)
 def add_revision(
-    study_id: PathId, body: RevisionIn, tenant: CurrentTenant, db: DatabaseDep, response: Response
+    study_id: PathId,
+    body: RevisionIn,
+    tenant: CurrentTenant,
+    db: DatabaseDep,
+    request: Request,
+    response: Response,
+    idempotency_key: Annotated[str | None, Header()] = None,
 ) -> RevisionOut:
     """Queue the next revision: revision 0's spec with ``spec_patch`` merged (RFC 7386) and
     ``effects`` added; a merged spec that breaks a rule is a 422 naming the field."""
-    rev = service.add_revision(db, tenant_id=tenant.id, study_id=study_id, body=body)
+    idem = idempotency.claim(
+        tenant.id, request.url.path, idempotency_key, body.model_dump(mode="json")
+    )
+    rev = service.add_revision(db, tenant_id=tenant.id, study_id=study_id, body=body, idem=idem)
     response.headers["Location"] = f"/v1/studies/{study_id}/revisions/{rev.n}"
     return rev
 

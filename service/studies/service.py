@@ -18,6 +18,7 @@ from sqlalchemy.orm import Session
 from solver.errors import SpecError
 from solver.spec import JobSpec, parse_spec
 
+from .. import idempotency
 from ..comparisons import service as comparisons
 from ..comparisons.models import Comparison
 from ..comparisons.schemas import ComparisonOptions
@@ -47,8 +48,15 @@ def _spec_effects(spec: dict[str, Any]) -> list[dict[str, Any]]:
     return [dict(e) for e in spec.get("effects") or []]
 
 
-def create(db: Database, *, tenant_id: int, body: StudyIn) -> StudyOut:
-    """A new study with revision 0 (the spec as given) queued for its run and score."""
+def create(
+    db: Database, *, tenant_id: int, body: StudyIn, idem: idempotency.Claim | None = None
+) -> StudyOut:
+    """A new study with revision 0 (the spec as given) queued for its run and score; with an
+    Idempotency-Key already used, the first study."""
+    done = idempotency.replay(db, idem)
+    if done is not None:
+        with db.session() as session:
+            return describe(session, tenant_id=tenant_id, study_id=done)
     with db.session() as session:
         m = measurements.get_measurement(
             session, tenant_id=tenant_id, measurement_id=body.measurement_id
@@ -57,12 +65,35 @@ def create(db: Database, *, tenant_id: int, body: StudyIn) -> StudyOut:
         options = comparisons.check_options(session, m, opts)
     spec, digest = comparisons.spec_body(body.spec)
     study_id = queue.new_job_id()
+    try:
+        _insert_study(db, tenant_id, body, m.id, options, spec, digest, study_id, idem)
+    except sa.exc.IntegrityError:  # the same key at the same time: answer as its replay
+        done = idempotency.replay(db, idem)
+        if done is None:
+            raise
+        study_id = done
+    with db.session() as session:
+        return describe(session, tenant_id=tenant_id, study_id=study_id)
+
+
+def _insert_study(
+    db: Database,
+    tenant_id: int,
+    body: StudyIn,
+    measurement_id: str,
+    options: dict[str, Any],
+    spec: dict[str, Any],
+    digest: str,
+    study_id: str,
+    idem: idempotency.Claim | None,
+) -> None:
+    m_id = measurement_id
     with db.write() as conn:
         conn.execute(
             STUDIES.insert().values(
                 id=study_id,
                 tenant_id=tenant_id,
-                measurement_id=m.id,
+                measurement_id=m_id,
                 name=body.name,
                 spec=spec,
                 options=options,
@@ -72,7 +103,7 @@ def create(db: Database, *, tenant_id: int, body: StudyIn) -> StudyOut:
         comparison_id = comparisons.insert(
             conn,
             tenant_id=tenant_id,
-            measurement_id=m.id,
+            measurement_id=m_id,
             options=options,
             spec=spec,
             spec_digest=digest,
@@ -89,8 +120,7 @@ def create(db: Database, *, tenant_id: int, body: StudyIn) -> StudyOut:
                 created_at=utcnow(),
             )
         )
-    with db.session() as session:
-        return describe(session, tenant_id=tenant_id, study_id=study_id)
+        idempotency.record(conn, idem, study_id)
 
 
 def revision_spec(base: dict[str, Any], body: RevisionIn) -> JobSpec:
@@ -123,10 +153,22 @@ def get_study(session: Session, *, tenant_id: int, study_id: str) -> Study:
     return study
 
 
-def add_revision(db: Database, *, tenant_id: int, study_id: str, body: RevisionIn) -> RevisionOut:
-    """Queue revision n (the next number) for its run and score."""
+def add_revision(
+    db: Database,
+    *,
+    tenant_id: int,
+    study_id: str,
+    body: RevisionIn,
+    idem: idempotency.Claim | None = None,
+) -> RevisionOut:
+    """Queue revision n (the next number) for its run and score; with an Idempotency-Key
+    already used, the first revision."""
     with db.session() as session:
         study = get_study(session, tenant_id=tenant_id, study_id=study_id)
+    done = idempotency.replay(db, idem)
+    if done is not None:
+        with db.session() as session:
+            return describe_revision(session, tenant_id=tenant_id, study_id=study.id, n=int(done))
     spec, digest = comparisons.spec_body(revision_spec(study.spec, body))
     for attempt in range(_INSERT_TRIES):
         try:
@@ -156,8 +198,13 @@ def add_revision(db: Database, *, tenant_id: int, study_id: str, body: RevisionI
                         created_at=utcnow(),
                     )
                 )
+                idempotency.record(conn, idem, str(n))
             break
         except sa.exc.IntegrityError:  # another revision took this number at the same time
+            done = idempotency.replay(db, idem)  # or the same key did
+            if done is not None:
+                n = int(done)
+                break
             if attempt == _INSERT_TRIES - 1:
                 raise
     with db.session() as session:
