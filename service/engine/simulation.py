@@ -2,11 +2,13 @@
 
 The solver is imported here, in the worker, never in the API process. A cached result is
 reused only when the spec hash, the solver version and the version of every effect plugin the
-spec uses all match (SPEC.md).
+spec uses all match (SPEC.md), and only within the tenant that made it: another tenant's
+stored result would tell that someone ran this configuration (an answer in milliseconds).
 """
 
 from __future__ import annotations
 
+import hashlib
 import time
 
 from . import kinds, queue
@@ -22,6 +24,11 @@ def plugin_versions(spec: object) -> dict[str, str]:
     return {e.name: effects[e.name].version for e in spec.effects}  # type: ignore[attr-defined]
 
 
+def tenant_cache_key(tenant_id: int, key: str) -> str:
+    """``key`` (spec, solver and plugin versions) within one tenant."""
+    return hashlib.sha256(f"{tenant_id}\n{key}".encode()).hexdigest()
+
+
 def run(ctx: kinds.JobContext) -> kinds.Outcome:
     """Solve the job's spec; a SolverError propagates (the worker fails the job at once)."""
     import solver
@@ -35,7 +42,7 @@ def run(ctx: kinds.JobContext) -> kinds.Outcome:
     digest = spec_sha256(spec)
     version = solver.solver_version()
     plugins = plugin_versions(spec)
-    key = queue.cache_key(digest, version, plugins)
+    key = tenant_cache_key(ctx.tenant_id, queue.cache_key(digest, version, plugins))
     if ctx.settings.reuse_results:
         existing = queue.find_result(ctx.db, key)
         if existing is not None:
