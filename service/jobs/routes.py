@@ -40,12 +40,14 @@ def list_jobs(
     tenant: CurrentTenant,
     session: ReadSession,
     status: Status | None = None,
+    name: QueryText = None,
     limit: Annotated[int, Query(ge=1, le=service.MAX_PAGE)] = 50,
     cursor: str | None = None,
 ) -> JobPage:
-    """The tenant's jobs, newest first; pass ``next_cursor`` back as ``cursor`` for more."""
+    """The tenant's jobs, newest first, of one ``status`` and spec ``name`` when given; pass
+    ``next_cursor`` back as ``cursor`` for more."""
     jobs, next_cursor = service.list_jobs(
-        session, tenant_id=tenant.id, status=status, limit=limit, cursor=cursor
+        session, tenant_id=tenant.id, status=status, limit=limit, cursor=cursor, name=name
     )
     return JobPage(items=[JobOut.of(j) for j in jobs], next_cursor=next_cursor)
 

@@ -13,9 +13,38 @@ Status = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 HistoryFormat = Literal["json", "csv", "npz"]
 
 
+def spec_of(job: Job) -> dict[str, Any] | None:
+    spec = (job.payload or {}).get("spec")
+    return spec if isinstance(spec, dict) else None
+
+
+def inputs_of(spec: dict[str, Any] | None) -> dict[str, Any] | None:
+    """What tells one job's spec from another at a glance: the projectile preset and velocity,
+    the armour and impact site presets, the effect names and the number of shots."""
+    if spec is None:
+        return None
+
+    def part(key: str) -> dict[str, Any]:
+        value = spec.get(key)
+        return value if isinstance(value, dict) else {}
+
+    projectile = part("projectile")
+    shots = spec.get("shots")
+    return {
+        "projectile": projectile.get("preset"),
+        "velocity_m_s": projectile.get("velocity_m_s"),
+        "armor": part("armor").get("preset"),
+        "impact_site": part("impact_site").get("preset"),
+        "effects": [e.get("name") for e in spec.get("effects") or [] if isinstance(e, dict)],
+        "shots": len(shots) if isinstance(shots, list) and shots else 1,
+    }
+
+
 class JobOut(BaseModel):
     id: str
     kind: str
+    name: str | None
+    inputs: dict[str, Any] | None
     status: Status
     progress: float
     stage: str | None
@@ -29,9 +58,13 @@ class JobOut(BaseModel):
 
     @classmethod
     def of(cls, job: Job) -> JobOut:
+        spec = spec_of(job)
+        name = None if spec is None else spec.get("name")
         return cls(
             id=job.id,
             kind=job.kind,
+            name=name if isinstance(name, str) else None,
+            inputs=inputs_of(spec),
             # A parent waiting for its child jobs is still working, as the API sees it.
             status="running" if job.status == WAITING else job.status,  # type: ignore[arg-type]
             progress=job.progress,

@@ -25,6 +25,7 @@ from ..engine.models import SUCCEEDED, WAITING, History, Job, Result
 from ..engine.simulation import KIND as SIMULATION
 from ..fields import check_text
 from ..problems import Problem
+from .schemas import JobOut
 
 MAX_PAGE = 200
 
@@ -91,10 +92,19 @@ def get_job(session: Session, *, tenant_id: int, job_id: str) -> Job:
 
 
 def list_jobs(
-    session: Session, *, tenant_id: int, status: str | None, limit: int, cursor: str | None
+    session: Session,
+    *,
+    tenant_id: int,
+    status: str | None,
+    limit: int,
+    cursor: str | None,
+    name: str | None = None,
 ) -> tuple[list[Job], str | None]:
-    """The tenant's jobs, newest first; the cursor is opaque (the last id seen)."""
+    """The tenant's jobs, newest first, of one status and spec ``name`` when given; the cursor
+    is opaque (the last id seen)."""
     query = sa.select(Job).where(Job.tenant_id == tenant_id)
+    if name is not None:
+        query = query.where(Job.payload["spec"]["name"].as_string() == name)
     if status == "running":
         query = query.where(Job.status.in_(["running", WAITING]))
     elif status is not None:
@@ -153,8 +163,11 @@ def _result_id(job: Job) -> int:
 
 def get_result(session: Session, *, tenant_id: int, job_id: str) -> dict[str, Any]:
     """The result JSON of a succeeded job (RESULT.md); 409 while it has not succeeded."""
-    result_id = _result_id(get_job(session, tenant_id=tenant_id, job_id=job_id))
-    return session.get_one(Result, result_id).summary
+    job = get_job(session, tenant_id=tenant_id, job_id=job_id)
+    summary = session.get_one(Result, _result_id(job)).summary
+    # a stored result may answer several jobs (reuse): the job's own name is added on reading
+    out = JobOut.of(job)
+    return {**summary, "job": {"id": job.id, "name": out.name, "inputs": out.inputs}}
 
 
 def get_histories(

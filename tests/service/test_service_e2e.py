@@ -175,7 +175,10 @@ def test_the_same_physics_reuses_the_result(server: Server) -> None:
     assert first["spec_sha256"] == renamed["spec_sha256"]
     a = server.http.get(f"/v1/jobs/{first['id']}/result").json()
     b = server.http.get(f"/v1/jobs/{renamed['id']}/result").json()
-    assert a == b  # one stored result, identical provenance and wall time
+    # one stored result, identical provenance and wall time; each job's own name and inputs
+    assert a.pop("job") == {"id": first["id"], "name": PAPER_B1["name"], "inputs": first["inputs"]}
+    assert b.pop("job")["name"] == "the same case, renamed"
+    assert a == b
 
 
 def test_cancel_a_running_solve(server: Server) -> None:
