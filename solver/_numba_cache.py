@@ -3,14 +3,18 @@
 numba's ``cache=True`` checks only the timestamp of the file that defines a function, not of
 the files whose kernels it calls, so an edited callee in another module would be served stale
 from an old cache. Keying the cache folder by a digest of every kernel source file makes each
-version of the kernels compile into its own folder. Must run before numba is imported.
-Honours ``NUMBA_CACHE_DIR`` as the parent folder (Docker images set it to a writable path).
+version of the kernels compile into its own folder. It runs before the kernel modules are
+imported (``solver/__init__``); when numba was imported earlier (its configuration already
+read from the environment), numba's ``config.CACHE_DIR`` is set too, which numba reads when
+each cached kernel is defined. Honours ``NUMBA_CACHE_DIR`` as the parent folder (Docker
+images set it to a writable path).
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 
@@ -28,6 +32,8 @@ def configure() -> str:
     current = os.environ.get("NUMBA_CACHE_DIR", "")
     digest = kernels_digest()
     if current.rstrip("/").endswith(f"babt-{digest}"):
+        if "numba" in sys.modules:
+            sys.modules["numba"].config.CACHE_DIR = current
         return current
     parent = (
         Path(current)
@@ -41,4 +47,6 @@ def configure() -> str:
         folder = Path("/tmp") / "babt-numba" / f"babt-{digest}"
         folder.mkdir(parents=True, exist_ok=True)
     os.environ["NUMBA_CACHE_DIR"] = str(folder)
+    if "numba" in sys.modules:  # imported before us: its config has read the environment
+        sys.modules["numba"].config.CACHE_DIR = str(folder)
     return str(folder)
