@@ -204,7 +204,7 @@ def build_tissue(site: dict[str, Any], expanded: ExpandedSpec, mesh_scale: float
     x0, conn = structured_mesh(r_edges, z_edges)
     names, table = tissue_rows(site, expanded.impact_site.materials)
     cen = element_centroids(x0, conn)
-    elem_tissue = np.array([names.index(geom.tissue_at(r, z)) for r, z in cen], dtype=np.int64)
+    elem_tissue = geom.tissue_indices(cen[:, 0], cen[:, 1], names)
     mat = elem_tissue.copy()  # one material row per tissue name
     mass = lumped_masses(x0, conn, tm.element_density(mat, table))
     fix = np.zeros_like(x0)
