@@ -245,9 +245,10 @@ def serve(host: str, port: int, workers: int) -> int:
         # place that is a no-op, so the workers below are stopped and the exit status is 0.
         signal.signal(sig, lambda *_: None)
     try:
-        config = uvicorn.Config(
-            create_app(settings, db), host=host, port=port, log_level="info", access_log=False
-        )
+        app = create_app(settings, db)
+        if pool is not None:  # /readyz waits for these workers (see service.health)
+            app.state.local_workers = (pool.supervisor_id, workers)
+        config = uvicorn.Config(app, host=host, port=port, log_level="info", access_log=False)
         uvicorn.Server(config).run()
     finally:
         stop.set()

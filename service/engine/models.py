@@ -1,8 +1,13 @@
 """Tables: jobs (the queue), results (shared by jobs with the same cache key) and histories.
 
-A job's ``attempts`` counts its claims and is the fencing token of every write a worker makes;
-``retry_base`` is the value of ``attempts`` at which the current step's retry budget started
-(a continuation step or a released lease gets a fresh budget without rewinding the token).
+A job's ``attempts`` column counts its claims (runs) and is the fencing token of every write a
+worker makes; ``retry_base`` is the value of ``attempts`` at which the current step's retry
+budget started (a continuation step or a released lease gets a fresh budget without rewinding
+the token). Two numbers follow, each counted one way: ``counted_attempts``, the runs of the
+current step counted against ``BABT_MAX_ATTEMPTS`` (a run that failed, crashed or lost its lease
+counts; one given back by a stopping worker does not), never above that maximum; and ``run``,
+the number of the run that ``progress`` and ``stage`` belong to (every claim, a given-back one
+too; progress starts again at 0 on each run).
 Histories are binary blobs, one row per (result, shot, channel).
 """
 
@@ -74,6 +79,16 @@ class Job(Base):
     started_at: Mapped[datetime | None] = mapped_column(default=None)
     finished_at: Mapped[datetime | None] = mapped_column(default=None)
 
+    @property
+    def counted_attempts(self) -> int:
+        """Runs of the current step counted against the maximum (0 before the first)."""
+        return max(self.attempts - self.retry_base, 0)
+
+    @property
+    def run(self) -> int:
+        """The number of the run that ``progress`` belongs to (0 before the first claim)."""
+        return self.attempts
+
 
 class History(Base):
     __tablename__ = "histories"
@@ -90,3 +105,19 @@ class History(Base):
     unit: Mapped[str] = mapped_column(sa.String(16))
     sha256: Mapped[str] = mapped_column(sa.String(64))
     data: Mapped[bytes] = mapped_column(sa.LargeBinary)
+
+
+class WorkerPresence(Base):
+    """One worker process as ``/readyz`` sees it: its state, refreshed while it lives.
+
+    ``supervisor`` names the ``babt serve``/``babt worker`` process that started it; a row whose
+    ``heartbeat_at`` is older than a lease belongs to a worker that is gone and is ignored.
+    """
+
+    __tablename__ = "workers"
+
+    id: Mapped[str] = mapped_column(sa.String(120), primary_key=True)
+    supervisor: Mapped[str] = mapped_column(sa.String(120), index=True)
+    state: Mapped[str] = mapped_column(sa.String(16))
+    started_at: Mapped[datetime] = mapped_column(default=utcnow)
+    heartbeat_at: Mapped[datetime] = mapped_column(default=utcnow)

@@ -49,8 +49,10 @@ RESULTS = cast(sa.Table, Result.__table__)
 HISTORIES = cast(sa.Table, History.__table__)
 
 
-def new_worker_id() -> str:
-    return f"{socket.gethostname()[:60]}:{os.getpid()}:{secrets.token_hex(3)}"
+def new_worker_id(pid: int | None = None, token: str | None = None) -> str:
+    """``host:pid:token``; a supervisor that chose ``token`` knows its worker's id from the pid."""
+    pid = os.getpid() if pid is None else pid
+    return f"{socket.gethostname()[:60]}:{pid}:{token or secrets.token_hex(3)}"
 
 
 _id_lock = threading.Lock()
@@ -186,6 +188,7 @@ def claim(
             attempts=JOBS.c.attempts + 1,
             lease_until=now + timedelta(seconds=lease_seconds),
             started_at=sa.func.coalesce(JOBS.c.started_at, now),
+            progress=0.0,  # progress is that of the run now starting (its number is attempts)
             stage="claimed",
         )
         .returning(
@@ -350,6 +353,42 @@ def release(db: Database, c: Claim) -> bool:
     )
     with db.write() as conn:
         return conn.execute(stmt).rowcount == 1
+
+
+def abandon(db: Database, worker_id: str, *, max_attempts: int, reason: str) -> int:
+    """The jobs held by a worker that is known to be dead: queue each again at once if it has
+    retries left, else fail it; the dead run counts as an attempt (as an expired lease does).
+
+    Fenced like every other write: only rows still ``running`` under ``worker_id`` change, and
+    clearing ``worker_id`` means that nothing the dead worker might still have sent can match
+    its fence afterwards. Returns the number of jobs changed.
+    """
+    now = utcnow()
+    held = sa.and_(JOBS.c.status == RUNNING, JOBS.c.worker_id == worker_id)
+    spent = (JOBS.c.attempts - JOBS.c.retry_base) >= max_attempts
+    error = {"type": "worker_died", "message": reason[:500]}
+    with db.write() as conn:
+        requeued = conn.execute(
+            JOBS.update()
+            .where(held, sa.not_(spent))
+            .values(status=QUEUED, worker_id=None, lease_until=None, error=error, stage="retrying")
+        ).rowcount
+        failed = conn.execute(
+            JOBS.update()
+            .where(held, spent)
+            .values(
+                status=FAILED,
+                worker_id=None,
+                finished_at=now,
+                lease_until=None,
+                error={**error, "attempts": max_attempts},
+            )
+            .returning(JOBS.c.parent_id)
+        ).all()
+        for (parent_id,) in failed:
+            if parent_id is not None:
+                _child_ended(conn, parent_id)
+    return int(requeued) + len(failed)
 
 
 def reap_expired(db: Database, *, max_attempts: int) -> int:

@@ -8,7 +8,9 @@ fenced update touches no row), which ``ctx.cancelled()`` then reports to the sol
 
 SIGTERM: stop claiming; a running job may finish within ``BABT_STOP_GRACE_SECONDS``, after which
 the solve is told to stop and the lease is released (the job is queued again, the attempt not
-counted). ``WorkerPool`` supervises N such processes and restarts one that died.
+counted). ``WorkerPool`` supervises N such processes: it sees one die within a second, gives
+its jobs back at once (``queue.abandon``: fenced, the dead run counted as an attempt) instead of
+leaving them to their lease, and starts it again.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import logging
 import multiprocessing as mp
 import os
 import random
+import secrets
 import signal
 import threading
 import time
@@ -28,7 +31,7 @@ import sqlalchemy.exc as sa_exc
 
 from ..db import Database
 from ..settings import Settings
-from . import kinds, queue
+from . import kinds, presence, queue
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")
@@ -65,10 +68,12 @@ class _RunState:
 class Worker:
     """One worker's loop in the current process (the job runs in the calling thread)."""
 
-    def __init__(self, settings: Settings, db: Database | None = None) -> None:
+    def __init__(
+        self, settings: Settings, db: Database | None = None, worker_id: str | None = None
+    ) -> None:
         self.settings = settings
         self.db = db or Database(settings)
-        self.worker_id = queue.new_worker_id()
+        self.worker_id = worker_id or queue.new_worker_id()
         self.stop = threading.Event()
         self.stop_deadline = float("inf")
         self._last_reap = 0.0
@@ -226,23 +231,37 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-def process_main(settings_data: dict[str, Any], index: int) -> None:
-    """Entry point of one spawned worker process."""
+def process_main(
+    settings_data: dict[str, Any], index: int, token: str | None = None, supervisor: str = ""
+) -> None:
+    """Entry point of one spawned worker process; ``token`` is the last part of its worker id,
+    ``supervisor`` the id of the pool that started it (recorded with its state)."""
     os.environ.update(SINGLE_THREAD_ENV)
     logging.basicConfig(
         level=os.environ.get("BABT_LOG_LEVEL", "INFO"),
         format=f"%(asctime)s worker-{index} %(levelname)s %(name)s: %(message)s",
     )
     settings = Settings.model_validate(settings_data)
-    worker = Worker(settings)
+    worker = Worker(settings, worker_id=queue.new_worker_id(token=token))
     signal.signal(signal.SIGTERM, lambda *_: worker.request_stop())
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the supervisor turns Ctrl-C into SIGTERM
     threading.Thread(target=_stop_when_orphaned, args=(worker, os.getppid()), daemon=True).start()
+    reporter = presence.Reporter(
+        worker.db,
+        worker.worker_id,
+        supervisor=supervisor or worker.worker_id,
+        interval_s=settings.lease_seconds / 3,
+    )
+    reporter.start()  # warming up
     names = kinds.load(settings.kind_modules)
     if settings.warm_up:
         warm_up()
+    reporter.set(presence.READY)
     log.info("worker %s ready for kinds %s", worker.worker_id, ", ".join(names))
-    worker.run()
+    try:
+        worker.run()
+    finally:
+        reporter.stop()
     worker.db.dispose()
     log.info("worker %s stopped", worker.worker_id)
 
@@ -277,8 +296,14 @@ class WorkerPool:
         self.concurrency = concurrency
         self._ctx = mp.get_context("spawn")
         self._procs: list[Any] = [None] * concurrency
+        self._tokens: list[str] = [""] * concurrency
         self._restarts = [0] * concurrency
         self._stopping = threading.Event()
+        self._dead: list[tuple[str, str]] = []  # (worker id, what happened) not yet abandoned
+        self._db: Database | None = None
+        self._abandon_lock = threading.Lock()
+        self.supervisor_id = queue.new_worker_id()
+        """Recorded with each worker's state, so ``/readyz`` can tell this pool's workers."""
 
     def start(self) -> None:
         os.environ.update(SINGLE_THREAD_ENV)  # inherited: set before numba is ever imported
@@ -286,31 +311,71 @@ class WorkerPool:
             self._start(i)
 
     def _start(self, i: int) -> None:
+        self._tokens[i] = secrets.token_hex(3)
         p = self._ctx.Process(
             target=process_main,
-            args=(self.settings.model_dump(), i),
+            args=(self.settings.model_dump(), i, self._tokens[i], self.supervisor_id),
             name=f"babt-worker-{i}",
         )
         p.start()
         self._procs[i] = p
+
+    def worker_id(self, i: int) -> str | None:
+        """The worker id of process ``i`` (None before it started)."""
+        p = self._procs[i]
+        return None if p is None else queue.new_worker_id(pid=p.pid, token=self._tokens[i])
+
+    def _abandon_dead(self) -> None:
+        """Give back the jobs of workers seen dead; kept for the next round on a DB error."""
+        with self._abandon_lock:
+            self._abandon_dead_locked()
+
+    def _abandon_dead_locked(self) -> None:
+        if not self._dead:
+            return
+        if self._db is None:
+            self._db = Database(self.settings)
+        while self._dead:
+            worker_id, reason = self._dead[0]
+            try:
+                n = queue.abandon(
+                    self._db, worker_id, max_attempts=self.settings.max_attempts, reason=reason
+                )
+                presence.forget(self._db, worker_id)
+            except DB_ERRORS as exc:
+                log.warning("cannot release the jobs of %s yet (%s)", worker_id, _first_line(exc))
+                return
+            if n:
+                log.warning("released %d job(s) of dead worker %s", n, worker_id)
+            self._dead.pop(0)
 
     @property
     def pids(self) -> list[int]:
         return [p.pid for p in self._procs if p is not None and p.is_alive()]
 
     def supervise(self, stop: threading.Event, *, interval_s: float = 1.0) -> None:
-        """Restart dead processes (with back-off) and touch the alive file until ``stop``."""
+        """Until ``stop``: give back the jobs of a process seen dead, start it again (with
+        back-off), and touch the alive file."""
         next_try = [0.0] * self.concurrency
+        seen_dead = [False] * self.concurrency
         while not stop.wait(interval_s):
             if self._stopping.is_set():
                 return
             now = time.monotonic()
             for i, p in enumerate(self._procs):
-                if p is not None and not p.is_alive() and now >= next_try[i]:
+                if p is None or p.is_alive():
+                    continue
+                if not seen_dead[i]:  # at once, whatever the back-off of its restart
+                    seen_dead[i] = True
+                    self._dead.append((str(self.worker_id(i)), _exit_reason(p.exitcode)))
+                    self._abandon_dead()
+                if now >= next_try[i]:
                     log.warning("worker %d exited with %s; starting it again", i, p.exitcode)
                     self._restarts[i] += 1
                     next_try[i] = now + min(2.0 ** min(self._restarts[i], 5), 30.0)
                     self._start(i)
+                    seen_dead[i] = False
+            self._abandon_dead()  # what a database error left for this round
             if self.settings.worker_alive_file and self.pids:
                 Path(self.settings.worker_alive_file).touch()
 
@@ -321,10 +386,28 @@ class WorkerPool:
             if p is not None and p.is_alive():
                 os.kill(p.pid, signal.SIGTERM)
         deadline = time.monotonic() + self.settings.stop_grace_seconds + 10.0
-        for p in self._procs:
+        for i, p in enumerate(self._procs):
             if p is not None:
                 p.join(max(deadline - time.monotonic(), 0.1))
                 if p.is_alive():
                     log.error("worker %s did not stop; killing it", p.pid)
                     p.kill()
                     p.join(5)
+                    self._dead.append((str(self.worker_id(i)), "killed after the stop grace"))
+        with self._abandon_lock:
+            try:
+                self._abandon_dead_locked()
+            finally:
+                if self._db is not None:
+                    self._db.dispose()
+                    self._db = None
+
+
+def _exit_reason(exitcode: int | None) -> str:
+    if exitcode is not None and exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        return f"the worker process running the job was killed ({name})"
+    return f"the worker process running the job exited with status {exitcode}"

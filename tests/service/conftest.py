@@ -24,7 +24,7 @@ from service.migrate import upgrade_to_head
 from service.settings import Settings
 from service.tenants.service import create_api_key
 
-TABLES = ("histories", "jobs", "results", "api_keys", "tenants")
+TABLES = ("histories", "jobs", "results", "api_keys", "tenants", "workers")
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:

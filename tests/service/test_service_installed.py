@@ -136,7 +136,11 @@ def test_installed_babt_serve_migrates_a_new_database(tmp_path: Path) -> None:
             except (urllib.error.URLError, ConnectionError):
                 time.sleep(0.5)
         assert ready is not None, proc.stdout.read() if proc.poll() is not None else "timeout"
-        assert ready == {"status": "ready", "schema": head_revision()}
+        assert ready == {
+            "status": "ready",
+            "schema": head_revision(),
+            "workers": {"state": "none", "ready": 0, "warming_up": 0, "started_here": 0},
+        }
         with sqlite3.connect(db_path) as conn:
             (version,) = conn.execute("SELECT version_num FROM alembic_version").fetchone()
         assert version == head_revision()
