@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
-from fastapi import APIRouter, FastAPI
+from fastapi import APIRouter, Depends, FastAPI
 from prometheus_client import CollectorRegistry
 
 from . import health, problems
@@ -29,6 +29,8 @@ ROUTERS += [measurements_routes.router, comparisons_routes.router]
 ROUTERS += [studies_routes.router, effects_routes.router]
 BODY_LIMITS: dict[str, int] = {"/v1/measurements": measurements_routes.UPLOAD_BODY_LIMIT}
 """Per path-prefix request body limits in bytes; every other route gets ``max_body_bytes``."""
+JSON_EXEMPT: list[APIRouter] = [measurements_routes.router]
+"""Routers whose POST reads its own media types (every other body is JSON, or a 415)."""
 
 
 def create_app(settings: Settings | None = None, db: Database | None = None) -> FastAPI:
@@ -60,8 +62,9 @@ def create_app(settings: Settings | None = None, db: Database | None = None) -> 
         default_bytes=settings.max_body_bytes,
         limits=BODY_LIMITS,
     )
+    json_only = [Depends(problems.require_json)]
     for router in ROUTERS:
-        app.include_router(router)
+        app.include_router(router, dependencies=None if router in JSON_EXEMPT else json_only)
     return app
 
 

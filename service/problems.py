@@ -1,12 +1,16 @@
 """RFC 9457 problem details for every error, FastAPI's own validation errors included.
 
-``type`` is a relative URI ``/problems/<slug>`` naming the kind of problem; validation problems
-add ``errors: [{"field", "message"}]`` with fields written like ``shots[2].velocity_m_s``.
+``type`` is always a relative URI ``/problems/<slug>`` naming the kind of problem (the title's
+slug when no other is given); validation problems add ``errors: [{"field", "message"}]`` with
+fields written like ``shots[2].velocity_m_s``. Texts name values as JSON would, never as Python
+reprs (``np.float64(1e-06)`` is written ``1e-06``). ``require_json`` answers a body that is not
+``application/json`` with 415.
 """
 
 from __future__ import annotations
 
 import logging
+import re
 from typing import Any
 
 import sqlalchemy.exc as sa_exc
@@ -57,6 +61,18 @@ class Problem(Exception):
         self.extra = extra
 
 
+_NUMPY_REPR = re.compile(r"\bnp\.(?:float|int|uint|bool_|str_)\w*\(([^()]*)\)")
+
+
+def plain(text: str) -> str:
+    """``text`` with NumPy scalar reprs written as their values."""
+    return _NUMPY_REPR.sub(r"\1", text)
+
+
+def _slug(status: int, title: str | None) -> str:
+    return (title or _TITLES.get(status, "error")).lower().replace(" ", "-")
+
+
 def problem_body(
     status: int,
     detail: str,
@@ -67,13 +83,20 @@ def problem_body(
     **extra: Any,
 ) -> dict[str, Any]:
     body: dict[str, Any] = {
-        "type": f"/problems/{slug}" if slug else "about:blank",
+        "type": f"/problems/{slug or _slug(status, _TITLES.get(status))}",
         "title": title or _TITLES.get(status, "Error"),
         "status": status,
-        "detail": detail,
+        "detail": plain(detail),
         "instance": instance,
     }
     body.update(extra)
+    if isinstance(body.get("errors"), list):
+        body["errors"] = [
+            {k: plain(v) if isinstance(v, str) else v for k, v in e.items()}
+            if isinstance(e, dict)
+            else e
+            for e in body["errors"]
+        ]
     return body
 
 
@@ -97,15 +120,26 @@ def problem_response(
 
 def validation_errors(errors: list[dict[str, Any]]) -> list[dict[str, str]]:
     """Pydantic/FastAPI errors as ``[{"field", "message"}]``; the leading ``body`` is dropped."""
-    out = []
+    out: list[dict[str, str]] = []
     for err in errors:
         loc = tuple(err.get("loc", ()))
         if loc and loc[0] in ("body", "query", "path", "header"):
             loc = loc[1:]
+        # a union's member is named in the location by its Python type: not the client's field
+        loc = tuple(p for p in loc if not (isinstance(p, str) and ("[" in p or "(" in p)))
         message = "unknown field" if err.get("type") == "extra_forbidden" else err.get("msg", "")
         message = str(message).removeprefix("Value error, ")
-        out.append({"field": error_field(loc), "message": message})
-    return out
+        out.append({"field": error_field(loc), "message": message, "type": str(err.get("type"))})
+    # a union's other member (``[[0, 1]]`` is no object) adds nothing when one member got deeper
+    fields = [e["field"] for e in out]
+    shape = ("dict_type", "list_type", "model_type", "tuple_type")
+    return [
+        {"field": e["field"], "message": e["message"]}
+        for e in out
+        if not (
+            e["type"] in shape and any(f != e["field"] and f.startswith(e["field"]) for f in fields)
+        )
+    ]
 
 
 def install(app: FastAPI) -> None:
@@ -189,4 +223,26 @@ def install(app: FastAPI) -> None:
         log.exception("unhandled error on %s", request.url.path)
         return problem_response(
             500, "internal error", instance=request.url.path, slug="internal-error"
+        )
+
+
+JSON_MEDIA = ("application/json",)
+"""Media types of a JSON body (and any ``+json`` type)."""
+
+
+def require_json(request: Request) -> None:
+    """415 problem+json for a POST, PUT or PATCH whose body is not JSON; a dependency of every
+    route, so that it runs once the route is known (an unknown route stays a 404 or 405) and
+    before the body is validated. Routes that read their own media types (multipart uploads)
+    are exempted in ``app.JSON_EXEMPT``."""
+    if request.method not in ("POST", "PUT", "PATCH"):
+        return
+    raw = request.headers.get("content-type", "")
+    media = raw.split(";")[0].strip().lower()
+    if not (media in JSON_MEDIA or media.endswith("+json")):
+        shown = f"Content-Type {raw!r}" if raw else "no Content-Type"
+        raise Problem(
+            415,
+            f"the body must be JSON (Content-Type: application/json); got {shown}",
+            slug="unsupported-media-type",
         )

@@ -13,7 +13,9 @@ from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
 from ..engine import histories as hist_codec
 from ..fields import INT32_MAX, PathId, QueryText
+from ..problems import Problem
 from . import service
+from .result_csv import RESULT_FORMATS, summary_csv
 from .schemas import HistoryFormat, JobOut, JobPage, Status
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
@@ -64,9 +66,26 @@ def cancel_job(job_id: PathId, tenant: CurrentTenant, db: DatabaseDep) -> JobOut
 
 
 @router.get("/{job_id}/result")
-def get_result(job_id: PathId, tenant: CurrentTenant, session: ReadSession) -> Any:
-    """The result of RESULT.md; 409 problem+json while the job has not succeeded."""
-    return JSONResponse(service.get_result(session, tenant_id=tenant.id, job_id=job_id))
+def get_result(
+    job_id: PathId, tenant: CurrentTenant, session: ReadSession, format: QueryText = "json"
+) -> Any:
+    """The result of RESULT.md as JSON, or as one CSV row of its fields (a header of JSON
+    pointers); 409 problem+json while the job has not succeeded, 406 for another format."""
+    if format not in RESULT_FORMATS:
+        raise Problem(
+            406,
+            f"format: '{format}' is not one of {', '.join(RESULT_FORMATS)}",
+            slug="not-acceptable",
+            errors=[{"field": "format", "message": f"one of {', '.join(RESULT_FORMATS)}"}],
+        )
+    result = service.get_result(session, tenant_id=tenant.id, job_id=job_id)
+    if format == "csv":
+        return PlainTextResponse(
+            summary_csv(result),
+            media_type="text/csv",
+            headers={"Content-Disposition": f'attachment; filename="{job_id}.result.csv"'},
+        )
+    return JSONResponse(result)
 
 
 @router.get("/{job_id}/histories")

@@ -147,10 +147,6 @@ async def _from_multipart(request: Request, tenant_id: int, db: Any) -> Measurem
     return await run_in_threadpool(parse_and_store)
 
 
-def _refuse_constant(name: str) -> float:
-    raise ValueError(f"{name} is not a JSON number")
-
-
 def _claim(request: Request, tenant_id: int, asked: Any) -> idempotency.Claim | None:
     key = request.headers.get("idempotency-key")
     return idempotency.claim(tenant_id, request.url.path, key, asked)
@@ -170,7 +166,9 @@ async def _from_json(request: Request, tenant_id: int, db: Any) -> MeasurementOu
         if done is not None:
             return _described(db, tenant_id, done)
         try:
-            data = json.loads(raw, parse_constant=_refuse_constant)
+            # NaN and Infinity parse, and are refused by the schema's finite fields: a 422
+            # naming the field, as on every route
+            data = json.loads(raw)
         except ValueError as exc:
             raise Problem(
                 400,

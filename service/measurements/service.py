@@ -92,7 +92,7 @@ def read_upload(
         log.warning("reading %s failed: %r", filename, exc)
         raise Problem(
             422,
-            f"{filename}: cannot be read as a measurement: {type(exc).__name__}: {exc}",
+            f"{filename}: cannot be read as a measurement: {exc}",
             slug="bad-measurement",
             file=filename,
             line=None,

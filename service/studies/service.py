@@ -126,6 +126,17 @@ def _insert_study(
 def revision_spec(base: dict[str, Any], body: RevisionIn) -> JobSpec:
     """Revision 0's spec with the patch merged in and the effects added; 422 naming the field
     of the merged spec that breaks a rule."""
+    seen: set[str] = set()
+    for i, use in enumerate(body.effects):
+        if use.name in seen:
+            message = f"effect '{use.name}' is named twice; give each effect once"
+            raise Problem(
+                422,
+                f"effects[{i}].name: {message}",
+                slug="validation-error",
+                errors=[{"field": f"effects[{i}].name", "message": message}],
+            )
+        seen.add(use.name)
     merged = merge_patch(base, body.spec_patch) if body.spec_patch is not None else dict(base)
     if body.effects:
         by_name = {e["name"]: e for e in _spec_effects(merged) if isinstance(e, dict)}
