@@ -18,12 +18,12 @@ from sqlalchemy.orm import Session
 from solver.result import Histories
 from solver.spec import JobSpec, spec_sha256
 
+from .. import idempotency
 from ..db import Database
 from ..engine import histories as hist_codec
 from ..engine import queue
 from ..engine.models import SUCCEEDED, WAITING, History, Job, Result
 from ..engine.simulation import KIND as SIMULATION
-from ..fields import check_text
 from ..problems import Problem
 from .schemas import JobOut
 
@@ -41,11 +41,7 @@ def submit_simulation(
     body = spec.model_dump(mode="json", exclude_unset=True)
     request_sha = hashlib.sha256(rfc8785.dumps(body)).hexdigest()
     if idempotency_key is not None:
-        check_text("Idempotency-Key", idempotency_key)
-        if not 1 <= len(idempotency_key) <= 200:
-            raise Problem(
-                422, "Idempotency-Key must be 1 to 200 characters", slug="validation-error"
-            )
+        idempotency.check_key(idempotency_key)
         existing = _replay(db, tenant_id, idempotency_key, request_sha)
         if existing is not None:
             return existing, False
