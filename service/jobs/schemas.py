@@ -52,6 +52,7 @@ class JobOut(BaseModel):
     started_at: str | None
     finished_at: str | None
     attempts: int
+    run: int
     error: dict[str, Any] | None
     spec_sha256: str | None
     parent_id: str | None
@@ -72,7 +73,8 @@ class JobOut(BaseModel):
             created_at=iso_utc(job.created_at),
             started_at=iso_utc(job.started_at),
             finished_at=iso_utc(job.finished_at),
-            attempts=job.attempts,
+            attempts=job.counted_attempts,
+            run=job.run,
             error=job.error,
             spec_sha256=job.spec_sha256,
             parent_id=job.parent_id,

@@ -45,6 +45,7 @@ def test_submit_gives_202_location_and_a_queued_job(client: Any, tenant: tuple[i
     body = r.json()
     assert r.headers["location"] == f"/v1/jobs/{body['id']}"
     assert body["status"] == "queued" and body["kind"] == "simulation" and body["attempts"] == 0
+    assert body["run"] == 0
     got = client.get(r.headers["location"], headers=auth(tenant[1])).json()
     for key in (
         "id",

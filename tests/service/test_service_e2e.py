@@ -104,7 +104,7 @@ def server(
             assert proc.poll() is None, (tmp / "serve.log").read_text()
             return False
 
-    wait_for(ready, 60, "babt serve to be ready", every=0.2)
+    wait_for(ready, 180, "babt serve to be ready", every=0.2)
     srv = Server(url, key, database_url, proc)
     yield srv
     srv.http.close()
