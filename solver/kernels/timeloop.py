@@ -98,7 +98,7 @@ SRC_RAMP = 7
 N_SRC = 8
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def nodeset_displacement(recorder, s, body):
     """The weighted mean axial displacement of the recorder's node set s."""
     total = 0.0
@@ -108,7 +108,7 @@ def nodeset_displacement(recorder, s, body):
     return total
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def probe_value(kind, index, projectile, laminate, body, ledger, clock):
     """The value one probe reads at the current step."""
     if kind == PR_TISSUE_DISP_Z:
@@ -134,14 +134,14 @@ def probe_value(kind, index, projectile, laminate, body, ledger, clock):
     return 0.0
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _ramp(t, t_on, ramp):
     if ramp <= 0.0:
         return 1.0
     return min(max((t - t_on) / ramp, 0.0), 1.0)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def apply_sources(sources, t, dt, laminate, body, ledger):
     """Add the source rows' forces at time t and book their work over the last step."""
     rows = sources.rows
@@ -185,7 +185,7 @@ def apply_sources(sources, t, dt, laminate, body, ledger):
                 ledger[EXTERNAL] += 0.5 * (f_before + f_now) * laminate.velocity[i, c] * dt
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _projectile_on_laminate(dt, t, projectile, laminate, ledger):
     """The rod's step against the strike face and the conoid's load on the laminate.
 
@@ -206,7 +206,7 @@ def _projectile_on_laminate(dt, t, projectile, laminate, ledger):
     laminate.force[:, 1] += laminate.rod_force[:, 1]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def evaluate_forces(dt, t, clock, projectile, laminate, contact, body, sources, energy):
     """Forces at the current configuration (states updated to it); returns the raw stable step.
 
@@ -264,7 +264,7 @@ def _kicked(v_old, force, inertia, fixed, prescribed, c1, c2, dtv):
     return (c1 * v_old + dtv * force / inertia) * c2
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def drift_laminate(laminate, dt, dtv, kinetic):
     """Laminate velocities to n+1/2 and positions to n+1; returns (kinetic, rod work).
 
@@ -294,7 +294,7 @@ def drift_laminate(laminate, dt, dtv, kinetic):
     return kinetic, w_rod
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def drift_body(body, dt, dtv, kinetic):
     """Body velocities to n+1/2 and positions to n+1; returns ``kinetic`` plus the body's."""
     c1, c2 = _damping_factors(body.damping_alpha, dtv)
@@ -311,7 +311,7 @@ def drift_body(body, dt, dtv, kinetic):
     return kinetic
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _read(recorder, k, projectile, laminate, body, ledger, clock):
     kind = recorder.probe_kind[k]
     if kind == PR_NODESET_DISP_Z:
@@ -319,7 +319,7 @@ def _read(recorder, k, projectile, laminate, body, ledger, clock):
     return probe_value(kind, recorder.probe_index[k], projectile, laminate, body, ledger, clock)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _record(recorder, t_old, t, dt, projectile, laminate, body, ledger, clock):
     """Read every probe and interpolate it linearly onto the rows due in (t_old, t]."""
     n_probes = recorder.probe_kind.shape[0]
@@ -347,7 +347,7 @@ def start_recording(recorder, projectile, laminate, body, ledger, clock):
         recorder.current[k] = _read(recorder, k, projectile, laminate, body, ledger, clock)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _finite_state(dt_raw, projectile, laminate):
     if not math.isfinite(dt_raw):
         return False
