@@ -4,10 +4,11 @@ asserts nothing.
 Run from the repository root:
 ``.venv/bin/python benchmarks/vc_convergence.py [--scales 1 0.5 0.35] [--contact-damping Z]``.
 
-For each mesh_scale: the BFD peak, the muscle layer's maximum compression, and VClocal,max
-read four ways from the same D_local history (``solver.outputs.vc_local``): as RESULT.md
-defines it (no filter, the maximum of VC(t) at any instant), only at compressing instants
-(D_local > 0 and dD_local/dt > 0), and after the SAE J211-1 CFC 1000 and 600 filters; then the
+For each mesh_scale: the BFD peak, the contract reading's maximum compression and VClocal,max
+(``/vc_local``: node-set means sampled by the solver), and the axis pair's VClocal,max read
+four ways from its D_local history (``solver.outputs.vc_local``): unfiltered at any instant,
+only at compressing instants (D_local > 0 and dD_local/dt > 0), and after the SAE J211-1 CFC
+1000 and 600 filters; then the
 peak compression rate and the peak velocities of the muscle's outer surface node and of the
 laminate's back face on the axis, from first contact to 300 us, with the RMS of their
 difference. ``--contact-damping`` replaces the contact's closing-only dashpot ratio
@@ -83,6 +84,7 @@ def run(scale: float) -> dict[str, float]:
         "wall_s": wall,
         "bfd_mm": s["bfd"]["peak_mm"],
         "compression_mm": s["vc_local"]["max_compression_mm"],
+        "vc_reading_m_s": s["vc_local"]["vc_max_m_s"],
         **vc_readings(hist, s["vc_local"]["d0_mm"]),
         **surface_figures(hist),
     }
@@ -130,6 +132,7 @@ def main() -> None:
         ("scale", "{:.2f}"),
         ("bfd_mm", "{:.3f}"),
         ("compression_mm", "{:.3f}"),
+        ("vc_reading_m_s", "{:.2f}"),
         ("raw", "{:.2f}"),
         ("raw_compressing", "{:.2f}"),
         ("cfc1000", "{:.2f}"),
@@ -151,7 +154,15 @@ def main() -> None:
     for row in rows[:-1]:
         diffs = {
             c: 100.0 * (row[c] - ref[c]) / ref[c]
-            for c in ("bfd_mm", "compression_mm", "raw", "raw_compressing", "cfc1000", "cfc600")
+            for c in (
+                "bfd_mm",
+                "compression_mm",
+                "vc_reading_m_s",
+                "raw",
+                "raw_compressing",
+                "cfc1000",
+                "cfc600",
+            )
         }
         print(f"  {row['scale']:.2f}: " + ", ".join(f"{c} {v:+.1f}" for c, v in diffs.items()))
 
