@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from . import queue
+from . import results
 from .outcomes import ChildJob, JobCancelled, Outcome, PermanentFailure, Reused, Spawn, Succeeded
 
 if TYPE_CHECKING:
@@ -65,10 +65,10 @@ class JobContext:
 
     def children(self) -> list[dict[str, Any]]:
         """Child jobs, oldest first: ``{"id", "kind", "status", "result_id", "error"}``."""
-        return queue.children_of(self.db, self.job_id)
+        return results.children_of(self.db, self.job_id)
 
     def result_summary(self, result_id: int) -> dict[str, Any]:
-        return queue.result_summary(self.db, result_id)
+        return results.result_summary(self.db, result_id)
 
 
 Handler = Callable[[JobContext], Outcome]

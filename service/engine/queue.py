@@ -11,8 +11,6 @@ hosts are assumed synchronised (NTP) to well within a lease.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
 import secrets
 import socket
@@ -100,28 +98,10 @@ def _fence(c: Claim) -> Any:
     )
 
 
-def insert_job(
-    conn: Connection,
-    *,
-    tenant_id: int,
-    kind: str,
-    payload: dict[str, Any],
-    spec_sha256: str | None = None,
-    parent_id: str | None = None,
-    idempotency_key: str | None = None,
-    request_sha256: str | None = None,
-) -> str:
-    """Queue a new job in the caller's transaction and return its id."""
-    return insert_job_row(
-        conn,
-        tenant_id=tenant_id,
-        kind=kind,
-        payload=payload,
-        spec_sha256=spec_sha256,
-        parent_id=parent_id,
-        idempotency_key=idempotency_key,
-        request_sha256=request_sha256,
-    ).id
+def insert_job(conn: Connection, **fields: Any) -> str:
+    """Queue a new job in the caller's transaction and return its id (``insert_job_row``'s
+    keyword fields)."""
+    return insert_job_row(conn, **fields).id
 
 
 def insert_job_row(
@@ -479,37 +459,3 @@ def _child_ended(conn: Connection, parent_id: str) -> None:
         .where(JOBS.c.id == parent_id, JOBS.c.status == WAITING, JOBS.c.pending_children <= 0)
         .values(status=QUEUED, retry_base=JOBS.c.attempts, stage="continuing")
     )
-
-
-def children_of(db: Database, job_id: str) -> list[dict[str, Any]]:
-    with db.read() as conn:
-        rows = conn.execute(
-            sa.select(JOBS.c.id, JOBS.c.kind, JOBS.c.status, JOBS.c.result_id, JOBS.c.error)
-            .where(JOBS.c.parent_id == job_id)
-            .order_by(JOBS.c.id)
-        ).all()
-    return [dict(r._mapping) for r in rows]
-
-
-def result_summary(db: Database, result_id: int) -> dict[str, Any]:
-    with db.read() as conn:
-        return conn.execute(
-            sa.select(RESULTS.c.summary).where(RESULTS.c.id == result_id)
-        ).scalar_one()
-
-
-def find_result(db: Database, cache_key: str) -> int | None:
-    """An existing result with this cache key, if any."""
-    with db.read() as conn:
-        return conn.execute(
-            sa.select(RESULTS.c.id)
-            .where(RESULTS.c.cache_key == cache_key)
-            .order_by(RESULTS.c.id)
-            .limit(1)
-        ).scalar()
-
-
-def cache_key(spec_sha256: str, solver_version: str, plugin_versions: dict[str, str]) -> str:
-    """Spec hash plus solver and plugin versions: equal keys may share one result."""
-    text = json.dumps([spec_sha256, solver_version, sorted(plugin_versions.items())])
-    return hashlib.sha256(text.encode()).hexdigest()

@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import time
 
-from . import kinds, queue
+from . import kinds, results
 
 KIND = "simulation"
 
@@ -42,9 +42,9 @@ def run(ctx: kinds.JobContext) -> kinds.Outcome:
     digest = spec_sha256(spec)
     version = solver.solver_version()
     plugins = plugin_versions(spec)
-    key = tenant_cache_key(ctx.tenant_id, queue.cache_key(digest, version, plugins))
+    key = tenant_cache_key(ctx.tenant_id, results.cache_key(digest, version, plugins))
     if ctx.settings.reuse_results:
-        existing = queue.find_result(ctx.db, key)
+        existing = results.find_result(ctx.db, key)
         if existing is not None:
             return kinds.Reused(existing)
 

@@ -17,7 +17,16 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from svc_helpers import FAST, WorkerProcess, pg_cleanup, pg_probe, pg_state
+from svc_helpers import (
+    FAST,
+    SHORT_SPEC,
+    TINY_CSV,
+    WorkerProcess,
+    auth,
+    pg_cleanup,
+    pg_probe,
+    pg_state,
+)
 
 from service.db import Database
 from service.migrate import upgrade_to_head
@@ -93,6 +102,18 @@ def client(db: Database, settings: Settings) -> Iterator[Any]:
         warnings.simplefilter("ignore", DeprecationWarning)
         with TestClient(create_app(settings, db)) as c:
             yield c
+
+
+@pytest.fixture
+def ids(client: Any, tenant: tuple[int, str]) -> dict[str, str]:
+    """A stored measurement and a study on it, for routes that need existing resources."""
+    h = auth(tenant[1])
+    r = client.post("/v1/measurements", files={"file": ("m.csv", TINY_CSV)}, headers=h)
+    assert r.status_code == 201, r.text
+    m = r.json()["id"]
+    r = client.post("/v1/studies", json={"measurement_id": m, "spec": SHORT_SPEC}, headers=h)
+    assert r.status_code == 201, r.text
+    return {"measurement": m, "study": r.json()["id"]}
 
 
 @pytest.fixture

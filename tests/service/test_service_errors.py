@@ -11,23 +11,12 @@ from typing import Any
 
 import pytest
 import sqlalchemy as sa
-from svc_helpers import SHORT_SPEC, TINY_CSV, auth, problem
+from svc_helpers import SHORT_SPEC, auth, problem
 
 from service.db import Database
 from service.engine.models import Job, Result
 from service.jobs.result_csv import summary_csv
 from service.problems import plain
-
-
-@pytest.fixture
-def ids(client: Any, tenant: tuple[int, str]) -> dict[str, str]:
-    h = auth(tenant[1])
-    r = client.post("/v1/measurements", files={"file": ("m.csv", TINY_CSV)}, headers=h)
-    assert r.status_code == 201, r.text
-    m = r.json()["id"]
-    r = client.post("/v1/studies", json={"measurement_id": m, "spec": SHORT_SPEC}, headers=h)
-    assert r.status_code == 201, r.text
-    return {"measurement": m, "study": r.json()["id"]}
 
 
 def post_raw(client: Any, key: str, path: str, text: str, ctype: str | None) -> Any:

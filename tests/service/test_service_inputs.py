@@ -11,17 +11,6 @@ import pytest
 from svc_helpers import SHORT_SPEC, TINY_CSV, auth, problem
 
 
-@pytest.fixture
-def ids(client: Any, tenant: tuple[int, str]) -> dict[str, str]:
-    h = auth(tenant[1])
-    r = client.post("/v1/measurements", files={"file": ("m.csv", TINY_CSV)}, headers=h)
-    assert r.status_code == 201, r.text
-    m = r.json()["id"]
-    r = client.post("/v1/studies", json={"measurement_id": m, "spec": SHORT_SPEC}, headers=h)
-    assert r.status_code == 201, r.text
-    return {"measurement": m, "study": r.json()["id"]}
-
-
 def fields(body: dict[str, Any]) -> list[str]:
     return [e["field"] for e in body["errors"]]
 

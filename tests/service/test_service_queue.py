@@ -10,7 +10,7 @@ import pytest
 import sqlalchemy as sa
 
 from service.db import Database, utcnow
-from service.engine import kinds, queue
+from service.engine import kinds, queue, results
 from service.engine.models import History, Job, Result
 from service.engine.worker import Worker
 from service.settings import Settings
@@ -82,7 +82,7 @@ def test_taken_over_worker_cannot_write(db: Database, tenant: tuple[int, str]) -
     assert queue.complete(db, new, kinds.Succeeded(summary={"who": "B"}))
     done = job(db, job_id)
     assert done.status == "succeeded" and done.attempts == 2
-    assert queue.result_summary(db, done.result_id) == {"who": "B"}
+    assert results.result_summary(db, done.result_id) == {"who": "B"}
     assert count(db, Result) == 1
 
 
@@ -155,7 +155,7 @@ def test_fanout_continues_on_one_worker(
         assert steps < 20
     p = job(db, parent)
     assert p.status == "succeeded" and p.step == 1
-    assert queue.result_summary(db, p.result_id) == {"children": 4, "succeeded": 4, "sum": 6}
+    assert results.result_summary(db, p.result_id) == {"children": 4, "succeeded": 4, "sum": 6}
     assert steps == 1 + 4 + 1  # spawn, four children, continuation
 
 
@@ -166,19 +166,19 @@ def test_cancelled_child_lets_parent_continue_and_cancel_cascades(
     w = Worker(settings, db)
     assert w.run_once()  # spawns
     assert job(db, parent).status == "waiting"
-    first, second = (c["id"] for c in queue.children_of(db, parent))
+    first, second = (c["id"] for c in results.children_of(db, parent))
     with db.write() as conn:
         queue.cancel(conn, first)
     assert w.run_once()  # the other child
     assert job(db, parent).status == "queued"  # continuation queued
     assert w.run_once()
-    assert queue.result_summary(db, job(db, parent).result_id)["succeeded"] == 1
+    assert results.result_summary(db, job(db, parent).result_id)["succeeded"] == 1
 
     other = submit(db, tenant[0], "test.fanout", n=3)
     assert w.run_once()
     with db.write() as conn:
         queue.cancel(conn, other)
-    assert {c["status"] for c in queue.children_of(db, other)} == {"cancelled"}
+    assert {c["status"] for c in results.children_of(db, other)} == {"cancelled"}
     assert not w.run_once()
 
 

@@ -16,7 +16,7 @@ import sqlalchemy as sa
 from svc_helpers import auth, wait_for
 
 from service.db import Database
-from service.engine import queue
+from service.engine import queue, results
 from service.engine.models import Job, Result
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
@@ -85,7 +85,7 @@ def test_kill_9_mid_job_is_retried_by_another_worker(
     starts = [e for e in events(log) if e["event"] == "start"]
     assert [e["attempt"] for e in starts] == [1, 2]
     assert starts[0]["pid"] == victim != starts[1]["pid"]
-    assert queue.result_summary(db, j.result_id)["attempt"] == 2
+    assert results.result_summary(db, j.result_id)["attempt"] == 2
 
 
 def test_job_longer_than_many_leases_keeps_its_lease(
@@ -150,7 +150,7 @@ def test_continuations_never_block_a_single_worker(
     start_workers(1)
     wait_for(lambda: all(job(db, p).status == "succeeded" for p in parents), 60, "three fan-outs")
     for p in parents:
-        assert queue.result_summary(db, job(db, p).result_id) == {
+        assert results.result_summary(db, job(db, p).result_id) == {
             "children": 3,
             "succeeded": 3,
             "sum": 3,
