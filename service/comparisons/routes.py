@@ -10,6 +10,7 @@ from .. import idempotency
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
 from ..fields import PathId, QueryText
+from ..pages import Limit, Page
 from . import service
 from .schemas import ComparisonIn, ComparisonOut
 
@@ -35,6 +36,18 @@ def submit_comparison(
     return c
 
 
+@router.get("", response_model=Page[ComparisonOut])
+def list_comparisons(
+    tenant: CurrentTenant, session: ReadSession, limit: Limit = 50, cursor: str | None = None
+) -> Page[ComparisonOut]:
+    """The tenant's comparisons (a study's revisions' too), newest first, each as
+    ``GET /v1/comparisons/{id}`` answers it; pass ``next_cursor`` back as ``cursor`` for more."""
+    items, next_cursor = service.list_comparisons(
+        session, tenant_id=tenant.id, limit=limit, cursor=cursor
+    )
+    return Page[ComparisonOut](items=items, next_cursor=next_cursor)
+
+
 @router.get("/{comparison_id}", response_model=ComparisonOut)
 def get_comparison(
     comparison_id: PathId, tenant: CurrentTenant, session: ReadSession
@@ -56,3 +69,11 @@ def get_plot(
     spread, the residual with the noise band, and the flagged windows; 409 while not done."""
     png = service.plot(session, tenant_id=tenant.id, comparison_id=comparison_id, channel=channel)
     return Response(png, media_type="image/png")
+
+
+@router.delete("/{comparison_id}", status_code=204, response_class=Response)
+def delete_comparison(comparison_id: PathId, tenant: CurrentTenant, db: DatabaseDep) -> Response:
+    """Delete the comparison, cancelling its job if still queued or running (the job and its
+    result stay in /v1/jobs); 409 for a study's revision (deleted with its study)."""
+    service.delete(db, tenant_id=tenant.id, comparison_id=comparison_id)
+    return Response(status_code=204)

@@ -9,6 +9,7 @@ histories. Either way the API process never runs a solve or a comparison.
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from typing import Any, cast
 
 import sqlalchemy as sa
@@ -18,7 +19,7 @@ from sqlalchemy.orm import Session
 from solver.result import Histories
 from solver.spec import JobSpec, spec_sha256
 
-from .. import idempotency
+from .. import idempotency, pages
 from ..db import Database, iso_utc, utcnow
 from ..engine import queue
 from ..engine.models import SUCCEEDED, WAITING, Job, Result
@@ -155,6 +156,7 @@ def submit(
     except sa.exc.IntegrityError:  # the same key at the same time: answer as its replay
         done = idempotency.replay(db, idem)
         if done is None:
+            gone_meanwhile(db, tenant_id=tenant_id, measurement_id=m.id)
             raise
         comparison_id = done
     with db.session() as session:
@@ -273,3 +275,115 @@ def plot(session: Session, *, tenant_id: int, comparison_id: str, channel: str |
     channels = measurements.load_channels(session, m)
     with PLOT_LOCK:
         return plot_channel(model, channels, name, failures=report.get("failures") or [])
+
+
+def gone_meanwhile(db: Database, *, tenant_id: int, measurement_id: str) -> None:
+    """After an insert refused by a foreign key: a 404 when the measurement was deleted
+    since it was read."""
+    with db.session() as session:
+        measurements.get_measurement(session, tenant_id=tenant_id, measurement_id=measurement_id)
+
+
+def list_comparisons(
+    session: Session, *, tenant_id: int, limit: int, cursor: str | None
+) -> tuple[list[ComparisonOut], str | None]:
+    """The tenant's comparisons (a study's revisions' too), newest first, each as
+    ``describe`` answers it; a page at a time (``pages``)."""
+    query = sa.select(Comparison).where(Comparison.tenant_id == tenant_id)
+    rows, next_cursor = pages.page(session, query, Comparison.id, limit=limit, cursor=cursor)
+    if not rows:
+        return [], next_cursor
+    query_jobs = sa.select(Job).where(Job.id.in_([c.job_id for c in rows]))
+    jobs = {j.id: j for j in session.scalars(query_jobs)}
+    done = [j.result_id for j in jobs.values() if j.status == SUCCEEDED and j.result_id is not None]
+    reports: dict[int, dict[str, Any]] = dict(
+        session.execute(sa.select(Result.id, Result.summary).where(Result.id.in_(done))).all()
+    )
+    items = []
+    for c in rows:
+        job = jobs[c.job_id]
+        report = reports.get(job.result_id) if job.status == SUCCEEDED and job.result_id else None
+        items.append(out(c, job, report))
+    return items, next_cursor
+
+
+Owners = Callable[[Connection, list[str]], dict[str, tuple[str, str, str]]]
+"""``(conn, comparison_ids) -> {comparison_id: (kind, id, what)}``: the resource a comparison
+belongs to, such as a study whose revision it is (``what``: ``revision 2 of study <id>``).
+Registered by the owning resources, which this module does not import (they sit above it)."""
+_OWNERS: list[Owners] = []
+
+
+def owned_by(fn: Owners) -> Owners:
+    """Register a function that names the owners of comparisons (a decorator)."""
+    _OWNERS.append(fn)
+    return fn
+
+
+def _owners(conn: Connection, comparison_ids: list[str]) -> dict[str, tuple[str, str, str]]:
+    found: dict[str, tuple[str, str, str]] = {}
+    for fn in _OWNERS:
+        found.update(fn(conn, comparison_ids))
+    return found
+
+
+@measurements.referred_to_by
+def _comparisons_of(conn: Connection, tenant_id: int, measurement_id: str) -> list[tuple[str, str]]:
+    """The comparisons made of the measurement that belong to no other resource (those of a
+    study are named by their study)."""
+    ids = list(
+        conn.execute(
+            sa.select(COMPARISONS.c.id)
+            .where(
+                COMPARISONS.c.tenant_id == tenant_id,
+                COMPARISONS.c.measurement_id == measurement_id,
+            )
+            .order_by(COMPARISONS.c.id)
+        ).scalars()
+    )
+    owned = _owners(conn, ids) if ids else {}
+    return [("comparison", i) for i in ids if i not in owned]
+
+
+def remove(conn: Connection, *, tenant_id: int, comparison_ids: list[str]) -> None:
+    """Delete the comparisons, in the caller's transaction: their jobs still queued or running
+    are cancelled (with their child jobs); the jobs themselves and their results stay."""
+    if not comparison_ids:
+        return
+    job_ids = conn.execute(
+        sa.select(COMPARISONS.c.job_id).where(COMPARISONS.c.id.in_(comparison_ids))
+    ).scalars()
+    for job_id in list(job_ids):
+        queue.cancel(conn, job_id)
+    conn.execute(COMPARISONS.delete().where(COMPARISONS.c.id.in_(comparison_ids)))
+    keys = idempotency.KEYS
+    conn.execute(
+        keys.delete().where(
+            keys.c.tenant_id == tenant_id,
+            keys.c.scope == "/v1/comparisons",
+            keys.c.resource_id.in_(comparison_ids),
+        )
+    )
+
+
+def delete(db: Database, *, tenant_id: int, comparison_id: str) -> None:
+    """Delete the comparison, cancelling its job when it is still queued or running; 404 when
+    the tenant has none of that id, 409 when it belongs to a study (delete the study)."""
+    with db.write() as conn:
+        owned = conn.execute(
+            sa.select(COMPARISONS.c.id)
+            .where(COMPARISONS.c.id == comparison_id, COMPARISONS.c.tenant_id == tenant_id)
+            .with_for_update()
+        ).first()
+        if owned is None:
+            raise Problem(404, f"no comparison {comparison_id}", slug="not-found")
+        owner = _owners(conn, [comparison_id]).get(comparison_id)
+        if owner is not None:
+            kind, owner_id, what = owner
+            raise Problem(
+                409,
+                f"comparison {comparison_id} is {what}; it is deleted with its {kind}",
+                slug="in-use",
+                referred_by=[{"kind": kind, "id": owner_id}],
+            )
+        remove(conn, tenant_id=tenant_id, comparison_ids=[comparison_id])

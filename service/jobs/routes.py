@@ -13,6 +13,7 @@ from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
 from ..engine import histories as hist_codec
 from ..fields import INT32_MAX, PathId, QueryText
+from ..pages import Limit
 from ..problems import Problem
 from . import service
 from .result_csv import RESULT_FORMATS, summary_csv
@@ -43,7 +44,7 @@ def list_jobs(
     session: ReadSession,
     status: Status | None = None,
     name: QueryText = None,
-    limit: Annotated[int, Query(ge=1, le=service.MAX_PAGE)] = 50,
+    limit: Limit = 50,
     cursor: str | None = None,
 ) -> JobPage:
     """The tenant's jobs, newest first, of one ``status`` and spec ``name`` when given; pass

@@ -5,10 +5,7 @@ Every lookup is scoped to the tenant: another tenant's job id is simply not foun
 
 from __future__ import annotations
 
-import base64
-import binascii
 import hashlib
-import uuid
 from typing import Any
 
 import rfc8785
@@ -18,7 +15,7 @@ from sqlalchemy.orm import Session
 from solver.result import Histories
 from solver.spec import JobSpec, spec_sha256
 
-from .. import idempotency
+from .. import idempotency, pages
 from ..db import Database
 from ..engine import histories as hist_codec
 from ..engine import queue
@@ -26,8 +23,6 @@ from ..engine.models import SUCCEEDED, WAITING, History, Job, Result
 from ..engine.simulation import KIND as SIMULATION
 from ..problems import Problem
 from .schemas import JobOut
-
-MAX_PAGE = 200
 
 
 def submit_simulation(
@@ -105,29 +100,7 @@ def list_jobs(
         query = query.where(Job.status.in_(["running", WAITING]))
     elif status is not None:
         query = query.where(Job.status == status)
-    if cursor:
-        query = query.where(Job.id < _decode_cursor(cursor))
-    jobs = list(session.scalars(query.order_by(Job.id.desc()).limit(limit + 1)))
-    more = len(jobs) > limit
-    jobs = jobs[:limit]
-    return jobs, (_encode_cursor(jobs[-1].id) if more else None)
-
-
-def _encode_cursor(job_id: str) -> str:
-    return base64.urlsafe_b64encode(job_id.encode()).decode().rstrip("=")
-
-
-def _decode_cursor(cursor: str) -> str:
-    try:
-        padded = cursor + "=" * (-len(cursor) % 4)
-        return str(uuid.UUID(base64.b64decode(padded, altchars=b"-_", validate=True).decode()))
-    except (binascii.Error, UnicodeDecodeError, ValueError):
-        raise Problem(
-            422,
-            "cursor: not a cursor from a previous page",
-            slug="validation-error",
-            errors=[{"field": "cursor", "message": "not a cursor from a previous page"}],
-        ) from None
+    return pages.page(session, query, Job.id, limit=limit, cursor=cursor)
 
 
 def cancel_job(db: Database, *, tenant_id: int, job_id: str) -> Job:

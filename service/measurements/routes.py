@@ -20,9 +20,11 @@ from .. import idempotency
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
 from ..fields import PathId, check_text
+from ..pages import Limit, Page
 from ..problems import Problem, validation_errors
 from . import json_channels, service
 from .schemas import MeasurementJsonIn, MeasurementOut
+from .service import MeasurementSummary
 
 router = APIRouter(prefix="/v1/measurements", tags=["measurements"])
 
@@ -212,3 +214,22 @@ def get_measurement(
     """The measurement and its channels (name, SI unit, samples, time span, CFC, sigma,
     repeats, missing samples)."""
     return service.describe(session, tenant_id=tenant.id, measurement_id=measurement_id)
+
+
+@router.get("", response_model=Page[MeasurementSummary])
+def list_measurements(
+    tenant: CurrentTenant, session: ReadSession, limit: Limit = 50, cursor: str | None = None
+) -> Page[MeasurementSummary]:
+    """The tenant's measurements, newest first, each with its channels' names, units and
+    sample counts; pass ``next_cursor`` back as ``cursor`` for more."""
+    items, next_cursor = service.list_measurements(
+        session, tenant_id=tenant.id, limit=limit, cursor=cursor
+    )
+    return Page[MeasurementSummary](items=items, next_cursor=next_cursor)
+
+
+@router.delete("/{measurement_id}", status_code=204, response_class=Response)
+def delete_measurement(measurement_id: PathId, tenant: CurrentTenant, db: DatabaseDep) -> Response:
+    """Delete the measurement; 409 naming the comparisons and studies that still refer to it."""
+    service.delete(db, tenant_id=tenant.id, measurement_id=measurement_id)
+    return Response(status_code=204)

@@ -10,17 +10,20 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+from collections.abc import Callable
 from typing import Any, cast
 
 import rfc8785
 import sqlalchemy as sa
+from pydantic import BaseModel
+from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
 from solver.validation import MeasurementError, read_measurement
 from solver.validation.channelset import MAX_UPLOAD_BYTES, ChannelSet
 from solver.validation.io.readers import FORMATS
 
-from .. import idempotency
+from .. import idempotency, pages
 from ..db import Database, iso_utc, utcnow
 from ..engine import queue
 from ..fields import NUL_MESSAGE, channel_error
@@ -268,3 +271,123 @@ def out(m: Measurement, channels: ChannelSet) -> MeasurementOut:
 def describe(session: Session, *, tenant_id: int, measurement_id: str) -> MeasurementOut:
     m = get_measurement(session, tenant_id=tenant_id, measurement_id=measurement_id)
     return out(m, load_channels(session, m))
+
+
+class MeasurementSummary(BaseModel):
+    """A measurement as listed: ``MeasurementOut`` with each channel's ``name``, ``unit``,
+    ``n_samples``, ``cfc``, ``sigma``, ``repeats`` and ``source`` (what is known without reading
+    the samples; the time span and missing samples are in ``GET /v1/measurements/{id}``)."""
+
+    id: str
+    name: str | None
+    format: str
+    source_filename: str | None
+    sha256: str
+    created_at: str | None
+    channels: list[dict[str, Any]]
+
+
+def list_measurements(
+    session: Session, *, tenant_id: int, limit: int, cursor: str | None
+) -> tuple[list[MeasurementSummary], str | None]:
+    """The tenant's measurements, newest first, a page at a time (``pages``)."""
+    query = sa.select(Measurement).where(Measurement.tenant_id == tenant_id)
+    rows, next_cursor = pages.page(session, query, Measurement.id, limit=limit, cursor=cursor)
+    channels: dict[str, list[dict[str, Any]]] = {m.id: [] for m in rows}
+    if rows:
+        for c in session.execute(
+            sa.select(
+                CHANNELS.c.measurement_id,
+                CHANNELS.c.name,
+                CHANNELS.c.unit,
+                CHANNELS.c.length,
+                CHANNELS.c.cfc,
+                CHANNELS.c.sigma,
+                CHANNELS.c.n_repeats,
+                CHANNELS.c.source,
+            )
+            .where(CHANNELS.c.measurement_id.in_(list(channels)))
+            .order_by(CHANNELS.c.measurement_id, CHANNELS.c.position)
+        ):
+            channels[c.measurement_id].append(
+                {
+                    "name": c.name,
+                    "unit": c.unit,
+                    "n_samples": c.length,
+                    "cfc": c.cfc,
+                    "sigma": c.sigma,
+                    "repeats": max(1, c.n_repeats),  # as ChannelSet counts: one curve is 1
+                    "source": c.source,
+                }
+            )
+    items = [
+        MeasurementSummary(
+            id=m.id,
+            name=m.name,
+            format=m.format,
+            source_filename=m.source_filename,
+            sha256=m.sha256,
+            created_at=iso_utc(m.created_at),
+            channels=channels[m.id],
+        )
+        for m in rows
+    ]
+    return items, next_cursor
+
+
+Referrers = Callable[[Connection, int, str], list[tuple[str, str]]]
+"""``(conn, tenant_id, measurement_id) -> [(kind, id), ...]``: what refers to a measurement.
+Registered by the resources that refer to measurements (comparisons, studies), which this
+module does not import (they sit above it)."""
+_REFERRERS: list[Referrers] = []
+
+
+def referred_to_by(fn: Referrers) -> Referrers:
+    """Register a function that names what refers to a measurement (a decorator)."""
+    _REFERRERS.append(fn)
+    return fn
+
+
+def in_use(what: str, referrers: list[tuple[str, str]]) -> Problem:
+    """The 409 of a delete refused while ``referrers`` (kind, id) refer to ``what``."""
+    shown = ", ".join(f"{kind} {id_}" for kind, id_ in referrers[:10])
+    if len(referrers) > 10:
+        shown += f" and {len(referrers) - 10} more"
+    return Problem(
+        409,
+        f"{what} is referred to by {shown}; delete those first",
+        slug="in-use",
+        referred_by=[{"kind": kind, "id": id_} for kind, id_ in referrers],
+    )
+
+
+def delete(db: Database, *, tenant_id: int, measurement_id: str) -> None:
+    """Delete the measurement and its channels; 404 when the tenant has none of that id, 409
+    naming the comparisons and studies that refer to it."""
+    what = f"measurement {measurement_id}"
+    try:
+        with db.write() as conn:
+            owned = conn.execute(
+                sa.select(MEASUREMENTS.c.id)
+                .where(MEASUREMENTS.c.id == measurement_id, MEASUREMENTS.c.tenant_id == tenant_id)
+                .with_for_update()
+            ).first()
+            if owned is None:
+                raise Problem(404, f"no {what}", slug="not-found")
+            referrers = [r for fn in _REFERRERS for r in fn(conn, tenant_id, measurement_id)]
+            if referrers:
+                raise in_use(what, referrers)
+            conn.execute(CHANNELS.delete().where(CHANNELS.c.measurement_id == measurement_id))
+            conn.execute(MEASUREMENTS.delete().where(MEASUREMENTS.c.id == measurement_id))
+            keys = idempotency.KEYS
+            conn.execute(
+                keys.delete().where(
+                    keys.c.tenant_id == tenant_id,
+                    keys.c.scope == "/v1/measurements",
+                    keys.c.resource_id == measurement_id,
+                )
+            )
+    except sa.exc.IntegrityError:  # a referrer that no registered function names
+        raise Problem(
+            409, f"{what} is referred to by another resource", slug="in-use", referred_by=[]
+        ) from None

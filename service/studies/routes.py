@@ -10,8 +10,9 @@ from .. import idempotency
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
 from ..fields import PathCount, PathId
+from ..pages import Limit, Page
 from . import service
-from .schemas import RevisionIn, RevisionOut, StudyIn, StudyOut
+from .schemas import RevisionIn, RevisionOut, StudyIn, StudyOut, StudySummary
 
 router = APIRouter(prefix="/v1/studies", tags=["studies"])
 
@@ -34,10 +35,30 @@ def create_study(
     return study
 
 
+@router.get("", response_model=Page[StudySummary])
+def list_studies(
+    tenant: CurrentTenant, session: ReadSession, limit: Limit = 50, cursor: str | None = None
+) -> Page[StudySummary]:
+    """The tenant's studies, newest first, each without its revisions (``n_revisions`` counts
+    them); pass ``next_cursor`` back as ``cursor`` for more."""
+    items, next_cursor = service.list_studies(
+        session, tenant_id=tenant.id, limit=limit, cursor=cursor
+    )
+    return Page[StudySummary](items=items, next_cursor=next_cursor)
+
+
 @router.get("/{study_id}", response_model=StudyOut)
 def get_study(study_id: PathId, tenant: CurrentTenant, session: ReadSession) -> StudyOut:
     """Every revision with its status, metrics and score, and the error history table."""
     return service.describe(session, tenant_id=tenant.id, study_id=study_id)
+
+
+@router.delete("/{study_id}", status_code=204, response_class=Response)
+def delete_study(study_id: PathId, tenant: CurrentTenant, db: DatabaseDep) -> Response:
+    """Delete the study, its revisions and their comparisons (a revision still running is
+    cancelled; its job and result stay in /v1/jobs)."""
+    service.delete(db, tenant_id=tenant.id, study_id=study_id)
+    return Response(status_code=204)
 
 
 @router.post("/{study_id}/revisions", status_code=202, response_model=RevisionOut)

@@ -82,3 +82,16 @@ class StudyOut(BaseModel):
     created_at: str | None
     revisions: list[RevisionOut]
     error_history: ErrorHistory
+
+
+class StudySummary(BaseModel):
+    """A study as listed: ``StudyOut`` without its revisions and error history, with the
+    number of its revisions."""
+
+    id: str
+    name: str | None
+    measurement_id: str
+    spec: dict[str, Any]
+    options: dict[str, Any]
+    created_at: str | None
+    n_revisions: int

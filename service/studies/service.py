@@ -13,12 +13,13 @@ from __future__ import annotations
 from typing import Any, cast
 
 import sqlalchemy as sa
+from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
 from solver.errors import SpecError
 from solver.spec import JobSpec, parse_spec
 
-from .. import idempotency
+from .. import idempotency, pages
 from ..comparisons import service as comparisons
 from ..comparisons.models import Comparison
 from ..comparisons.schemas import ComparisonOptions
@@ -37,6 +38,7 @@ from .schemas import (
     Score,
     StudyIn,
     StudyOut,
+    StudySummary,
 )
 
 STUDIES = cast(sa.Table, Study.__table__)
@@ -70,6 +72,7 @@ def create(
     except sa.exc.IntegrityError:  # the same key at the same time: answer as its replay
         done = idempotency.replay(db, idem)
         if done is None:
+            comparisons.gone_meanwhile(db, tenant_id=tenant_id, measurement_id=m.id)
             raise
         study_id = done
     with db.session() as session:
@@ -216,6 +219,8 @@ def add_revision(
             if done is not None:
                 n = int(done)
                 break
+            with db.session() as session:  # or the study was deleted meanwhile: a 404
+                get_study(session, tenant_id=tenant_id, study_id=study.id)
             if attempt == _INSERT_TRIES - 1:
                 raise
     with db.session() as session:
@@ -316,3 +321,88 @@ def error_history_png(session: Session, *, tenant_id: int, study_id: str) -> byt
         series[ch] = [float("nan") if v is None else float(v) for v in values]
     with comparisons.PLOT_LOCK:
         return plots.plot_error_history([row.n for row in history.rows], series)
+
+
+def list_studies(
+    session: Session, *, tenant_id: int, limit: int, cursor: str | None
+) -> tuple[list[StudySummary], str | None]:
+    """The tenant's studies, newest first, a page at a time (``pages``)."""
+    query = sa.select(Study).where(Study.tenant_id == tenant_id)
+    rows, next_cursor = pages.page(session, query, Study.id, limit=limit, cursor=cursor)
+    counts: dict[str, int] = {}
+    if rows:
+        counts = dict(
+            session.execute(
+                sa.select(REVISIONS.c.study_id, sa.func.count())
+                .where(REVISIONS.c.study_id.in_([s.id for s in rows]))
+                .group_by(REVISIONS.c.study_id)
+            ).all()
+        )
+    items = [
+        StudySummary(
+            id=s.id,
+            name=s.name,
+            measurement_id=s.measurement_id,
+            spec=s.spec,
+            options=s.options,
+            created_at=iso_utc(s.created_at),
+            n_revisions=counts.get(s.id, 0),
+        )
+        for s in rows
+    ]
+    return items, next_cursor
+
+
+@measurements.referred_to_by
+def _studies_of(conn: Connection, tenant_id: int, measurement_id: str) -> list[tuple[str, str]]:
+    ids = conn.execute(
+        sa.select(STUDIES.c.id)
+        .where(STUDIES.c.tenant_id == tenant_id, STUDIES.c.measurement_id == measurement_id)
+        .order_by(STUDIES.c.id)
+    ).scalars()
+    return [("study", i) for i in ids]
+
+
+@comparisons.owned_by
+def _revisions_of(conn: Connection, comparison_ids: list[str]) -> dict[str, tuple[str, str, str]]:
+    rows = conn.execute(
+        sa.select(REVISIONS.c.comparison_id, REVISIONS.c.study_id, REVISIONS.c.n).where(
+            REVISIONS.c.comparison_id.in_(comparison_ids)
+        )
+    ).all()
+    return {
+        r.comparison_id: ("study", r.study_id, f"revision {r.n} of study {r.study_id}")
+        for r in rows
+    }
+
+
+def delete(db: Database, *, tenant_id: int, study_id: str) -> None:
+    """Delete the study with its revisions and their comparisons (a revision's job still
+    queued or running is cancelled; the jobs and their results stay); 404 when the tenant has
+    none of that id."""
+    with db.write() as conn:
+        owned = conn.execute(
+            sa.select(STUDIES.c.id)
+            .where(STUDIES.c.id == study_id, STUDIES.c.tenant_id == tenant_id)
+            .with_for_update()
+        ).first()
+        if owned is None:
+            raise Problem(404, f"no study {study_id}", slug="not-found")
+        comparison_ids = list(
+            conn.execute(
+                sa.select(REVISIONS.c.comparison_id).where(REVISIONS.c.study_id == study_id)
+            ).scalars()
+        )
+        conn.execute(REVISIONS.delete().where(REVISIONS.c.study_id == study_id))
+        comparisons.remove(conn, tenant_id=tenant_id, comparison_ids=comparison_ids)
+        conn.execute(STUDIES.delete().where(STUDIES.c.id == study_id))
+        keys = idempotency.KEYS
+        conn.execute(
+            keys.delete().where(
+                keys.c.tenant_id == tenant_id,
+                sa.or_(
+                    sa.and_(keys.c.scope == "/v1/studies", keys.c.resource_id == study_id),
+                    keys.c.scope == f"/v1/studies/{study_id}/revisions",
+                ),
+            )
+        )
