@@ -54,6 +54,7 @@ class Serve:
         self.env.update(
             DATABASE_URL=database_url, BABT_REUSE_RESULTS="false", BABT_LOG_LEVEL="WARNING"
         )
+        self.env["BABT_RATE_LIMIT_PER_S"] = "0"  # one key posts as fast as it can
         babt = [sys.executable, "-m", "service.cli"]
         out = subprocess.run(
             [*babt, "keys", "create", "--tenant", "bench"],

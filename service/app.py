@@ -18,9 +18,9 @@ from .comparisons import routes as comparisons_routes
 from .db import Database
 from .effects import routes as effects_routes
 from .jobs import routes as jobs_routes
-from .limits import BodyLimit
+from .limits import BodyLimit, RateLimiter, UploadSlots
 from .measurements import routes as measurements_routes
-from .metrics import DatabaseCollector
+from .metrics import DatabaseCollector, ResponseCounter, http_responses
 from .settings import Settings, get_settings
 from .studies import routes as studies_routes
 
@@ -56,12 +56,15 @@ def create_app(settings: Settings | None = None, db: Database | None = None) -> 
     registry = CollectorRegistry(auto_describe=False)
     registry.register(DatabaseCollector(database))
     app.state.metrics_registry = registry
+    app.state.rate_limiter = RateLimiter(settings.rate_limit_per_s, settings.rate_limit_burst)
+    app.state.upload_slots = UploadSlots(settings.max_concurrent_uploads)
     problems.install(app)
     app.add_middleware(
         BodyLimit,  # type: ignore[arg-type]
         default_bytes=settings.max_body_bytes,
         limits=BODY_LIMITS,
     )
+    app.add_middleware(ResponseCounter, counter=http_responses(registry))  # type: ignore[arg-type]
     json_only = [Depends(problems.require_json)]
     for router in ROUTERS:
         app.include_router(router, dependencies=None if router in JSON_EXEMPT else json_only)

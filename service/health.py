@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Request, Response
+from fastapi import APIRouter, Depends, Header, Request, Response
 from prometheus_client import CONTENT_TYPE_LATEST, CollectorRegistry, generate_latest
 
-from .deps import DatabaseDep
+from .auth import key_holder
+from .deps import DatabaseDep, ReadSession
 from .engine import presence
 from .migrate import current_revision, head_revision
 from .problems import Problem
@@ -57,7 +58,17 @@ def readyz(request: Request, db: DatabaseDep) -> dict[str, Any]:
     return {"status": "ready", "schema": head, "workers": workers}
 
 
-@router.get("/metrics")
+def metrics_access(
+    request: Request, session: ReadSession, authorization: Annotated[str | None, Header()] = None
+) -> None:
+    """With ``BABT_METRICS_KEY_REQUIRED``, a 401 problem+json without a valid API key, any
+    tenant's (the figures are service-wide totals that name no tenant and no resource); a
+    scrape takes no token of the key's rate limit."""
+    if request.app.state.settings.metrics_key_required:
+        key_holder(session, authorization)
+
+
+@router.get("/metrics", dependencies=[Depends(metrics_access)])
 def metrics(request: Request) -> Response:
     registry: CollectorRegistry = request.app.state.metrics_registry
     return Response(generate_latest(registry), media_type=CONTENT_TYPE_LATEST)

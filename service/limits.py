@@ -1,12 +1,20 @@
-"""Request body limit as pure ASGI middleware: 413 problem+json before the body is parsed.
+"""Limits of one API process: request bodies, requests per API key, uploads read at once.
 
-A declared ``Content-Length`` over the limit is refused at once; a chunked body is counted as it
-arrives and cut off when it passes the limit. Routes that take uploads get their own limit by
-path prefix (``limits``), the rest the default (1 MiB: a spec is a few kB).
+``BodyLimit`` is pure ASGI middleware: 413 problem+json before the body is parsed. A declared
+``Content-Length`` over the limit is refused at once; a chunked body is counted as it arrives
+and cut off when it passes the limit. Routes that take uploads get their own limit by path
+prefix (``limits``), the rest the default (1 MiB: a spec is a few kB).
+
+``RateLimiter`` holds a token bucket per API key (``auth.current_tenant`` takes a token per
+request); ``UploadSlots`` counts the measurement uploads being read. Both live in this process
+(``app.state``): with several API processes each has its own.
 """
 
 from __future__ import annotations
 
+import threading
+import time
+from collections.abc import Callable
 from typing import Any
 
 from starlette.exceptions import HTTPException as StarletteHTTPException
@@ -89,3 +97,66 @@ def _content_length(scope: Scope) -> int | None:
             except ValueError:
                 return None
     return None
+
+
+class RateLimiter:
+    """Token buckets by key: ``burst`` tokens each, refilled at ``rate_per_s``; a request takes
+    one. A rate or burst of 0 turns the limit off."""
+
+    MAX_KEYS = 10_000
+
+    def __init__(
+        self, rate_per_s: float, burst: int, clock: Callable[[], float] = time.monotonic
+    ) -> None:
+        self.rate_per_s = rate_per_s
+        self.burst = burst
+        self.enabled = rate_per_s > 0 and burst > 0
+        self._clock = clock
+        self._buckets: dict[str, tuple[float, float]] = {}  # key: (tokens, when counted)
+        self._lock = threading.Lock()
+
+    def take(self, key: str) -> float:
+        """0 when ``key`` may go ahead (its token taken), else the seconds until it may."""
+        if not self.enabled:
+            return 0.0
+        now = self._clock()
+        with self._lock:
+            tokens, then = self._buckets.get(key, (float(self.burst), now))
+            tokens = min(float(self.burst), tokens + (now - then) * self.rate_per_s)
+            if tokens >= 1.0:
+                if key not in self._buckets and len(self._buckets) >= self.MAX_KEYS:
+                    self._forget_full(now)
+                self._buckets[key] = (tokens - 1.0, now)
+                return 0.0
+            self._buckets[key] = (tokens, now)
+            return (1.0 - tokens) / self.rate_per_s
+
+    def _forget_full(self, now: float) -> None:
+        """Drop the buckets that have refilled (the same as no bucket); all, if none has."""
+        full = [
+            k
+            for k, (tokens, then) in self._buckets.items()
+            if tokens + (now - then) * self.rate_per_s >= self.burst
+        ]
+        for k in full or list(self._buckets):
+            del self._buckets[k]
+
+
+class UploadSlots:
+    """At most ``limit`` uploads read at once (0: no limit); ``acquire`` never waits."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.in_use = 0
+        self._lock = threading.Lock()
+
+    def acquire(self) -> bool:
+        with self._lock:
+            if self.limit and self.in_use >= self.limit:
+                return False
+            self.in_use += 1
+            return True
+
+    def release(self) -> None:
+        with self._lock:
+            self.in_use = max(self.in_use - 1, 0)

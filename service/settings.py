@@ -32,6 +32,14 @@ class Settings(BaseSettings):
     """Comma-separated modules imported by each worker to register extra job kinds."""
     worker_alive_file: str = ""
     """When set, the worker supervisor touches this file while its processes are alive."""
+    rate_limit_per_s: float = Field(default=20.0, ge=0)
+    """Requests per second refilled into each API key's bucket (per API process; 0: no limit)."""
+    rate_limit_burst: int = Field(default=100, ge=0)
+    """Requests an API key may make at once before ``rate_limit_per_s`` applies (0: no limit)."""
+    max_concurrent_uploads: int = Field(default=2, ge=0)
+    """Measurement uploads one API process reads at once; more are a 503 (0: no limit)."""
+    metrics_key_required: bool = False
+    """When true, ``/metrics`` needs an API key (any tenant's) like the /v1 routes."""
 
 
 @lru_cache

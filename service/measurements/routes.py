@@ -1,11 +1,14 @@
 """/v1/measurements: upload (multipart file or JSON channels) and read back.
 
 The upload route reads the body itself (one route, two content types); parsing and storing
-run in the thread pool so that a large file never holds the event loop.
+run in the thread pool so that a large file never holds the event loop. An upload holds one of
+the process's upload slots (``BABT_MAX_CONCURRENT_UPLOADS``) from before its body is read until
+it is stored or refused.
 """
 
 from __future__ import annotations
 
+import io
 import json
 from typing import Any
 
@@ -22,7 +25,7 @@ from ..deps import DatabaseDep, ReadSession
 from ..fields import PathId, check_text
 from ..pages import Limit, Page
 from ..problems import Problem, validation_errors
-from . import json_channels, service
+from . import json_channels, service, upload
 from .schemas import MeasurementJsonIn, MeasurementOut
 from .service import MeasurementSummary
 
@@ -30,6 +33,8 @@ router = APIRouter(prefix="/v1/measurements", tags=["measurements"])
 
 UPLOAD_BODY_LIMIT = MAX_UPLOAD_BYTES + (1 << 20)
 """Body limit of uploads: the 50 MiB file plus room for the multipart envelope and mapping."""
+UPLOAD_RETRY_AFTER_S = 2
+"""``Retry-After`` of an upload refused because this process reads its maximum already."""
 
 
 def _inline(schema: dict[str, Any]) -> dict[str, Any]:
@@ -87,66 +92,79 @@ async def create_measurement(
     optional ``mapping``, or JSON channels. A broken file is a 422 naming file, line and
     field, and nothing is stored."""
     content_type = request.headers.get("content-type", "").split(";")[0].strip().lower()
-    if content_type in ("multipart/form-data", "application/x-www-form-urlencoded"):
-        stored = await _from_multipart(request, tenant.id, db)
-    elif content_type == "application/json":
-        stored = await _from_json(request, tenant.id, db)
-    else:
+    multipart = content_type in ("multipart/form-data", "application/x-www-form-urlencoded")
+    if not multipart and content_type != "application/json":
         raise Problem(
             415,
             "send the file as multipart/form-data (field 'file') or channels as application/json",
             slug="unsupported-media-type",
         )
+    slots = request.app.state.upload_slots
+    if not slots.acquire():  # before the body is read: a refused upload costs nothing
+        raise Problem(
+            503,
+            f"this API process is reading {slots.limit} uploads already; retry shortly",
+            slug="too-many-uploads",
+            headers={"Retry-After": str(UPLOAD_RETRY_AFTER_S), "Connection": "close"},
+        )
+    try:
+        if multipart:
+            stored = await _from_multipart(request, tenant.id, db)
+        else:
+            stored = await _from_json(request, tenant.id, db)
+    finally:
+        slots.release()
     response.headers["Location"] = f"/v1/measurements/{stored.id}"
     return stored
 
 
 async def _from_multipart(request: Request, tenant_id: int, db: Any) -> MeasurementOut:
-    form = await request.form(max_files=1, max_fields=8)
+    form = await request.form(max_files=1, max_fields=8)  # the file part spooled to disk
     try:
-        upload = form.get("file")
-        if not isinstance(upload, UploadFile):
+        part = form.get("file")
+        if not isinstance(part, UploadFile):
             raise Problem(
                 422,
                 "file: the multipart body has no file part named 'file'",
                 slug="validation-error",
                 errors=[{"field": "file", "message": "required"}],
             )
-        filename = (upload.filename or "upload").rsplit("/", 1)[-1]
-        data = await upload.read(MAX_UPLOAD_BYTES + 1)
-        if len(data) > MAX_UPLOAD_BYTES:
-            raise service.too_large(len(data), filename)
+        filename = (part.filename or "upload").rsplit("/", 1)[-1]
+        size = part.file.seek(0, io.SEEK_END)
+        if size > MAX_UPLOAD_BYTES:
+            raise service.too_large(size, filename)
         fields = {k: form.get(k) for k in ("mapping", "name", "format")}
         texts = {k: check_text(k, v if isinstance(v, str) else None) for k, v in fields.items()}
+        mapping = service.parse_mapping(texts["mapping"])
+        fmt = texts["format"] or None
+        file = part.file
+
+        def parse_and_store() -> MeasurementOut:
+            _, sha256 = upload.size_and_sha256(file)
+            asked = {"file_sha256": sha256, "filename": filename, **texts}
+            idem = _claim(request, tenant_id, asked)
+            done = idempotency.replay(db, idem)
+            if done is not None:
+                return _described(db, tenant_id, done)
+            channels = service.read_upload(file, filename=filename, mapping=mapping, format=fmt)
+            m_id = service.store(
+                db,
+                tenant_id=tenant_id,
+                channels=channels,
+                name=texts["name"] or filename,
+                format=channels.format or fmt or "",
+                source_filename=filename,
+                sha256=sha256,
+                mapping=mapping,
+                idem=idem,
+            )
+            with db.session() as session:
+                m = service.get_measurement(session, tenant_id=tenant_id, measurement_id=m_id)
+                return service.out(m, channels)
+
+        return await run_in_threadpool(parse_and_store)
     finally:
         await form.close()
-    mapping = service.parse_mapping(texts["mapping"])
-    fmt = texts["format"] or None
-    asked = {"file_sha256": service.sha256_bytes(data), "filename": filename, **texts}
-    idem = _claim(request, tenant_id, asked)
-
-    def parse_and_store() -> MeasurementOut:
-        done = idempotency.replay(db, idem)
-        if done is not None:
-            return _described(db, tenant_id, done)
-        channels = service.read_upload(data, filename=filename, mapping=mapping, format=fmt)
-        m_id = service.store(
-            db,
-            tenant_id=tenant_id,
-            channels=channels,
-            name=texts["name"] or filename,
-            format=channels.format or fmt or "",
-            source_filename=filename,
-            sha256=service.sha256_bytes(data),
-            mapping=mapping,
-            idem=idem,
-        )
-        with db.session() as session:
-            return service.out(
-                service.get_measurement(session, tenant_id=tenant_id, measurement_id=m_id), channels
-            )
-
-    return await run_in_threadpool(parse_and_store)
 
 
 def _claim(request: Request, tenant_id: int, asked: Any) -> idempotency.Claim | None:

@@ -8,10 +8,11 @@ tenant's id is not found).
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import logging
 from collections.abc import Callable
-from typing import Any, cast
+from typing import IO, Any, cast
 
 import rfc8785
 import sqlalchemy as sa
@@ -19,7 +20,7 @@ from pydantic import BaseModel
 from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
-from solver.validation import MeasurementError, read_measurement
+from solver.validation import MeasurementError
 from solver.validation.channelset import MAX_UPLOAD_BYTES, ChannelSet
 from solver.validation.io.readers import FORMATS
 
@@ -28,7 +29,7 @@ from ..db import Database, iso_utc, utcnow
 from ..engine import queue
 from ..fields import NUL_MESSAGE, channel_error
 from ..problems import Problem
-from . import codec
+from . import codec, upload
 from .models import Measurement, MeasurementChannel
 from .schemas import MeasurementOut
 
@@ -80,15 +81,17 @@ def _field_problem(field: str, message: str) -> Problem:
 
 
 def read_upload(
-    data: bytes, *, filename: str, mapping: dict[str, Any] | None, format: str | None
+    file: IO[bytes], *, filename: str, mapping: dict[str, Any] | None, format: str | None
 ) -> ChannelSet:
-    """Parse an uploaded file; a broken one is a 422 naming its file, line and field."""
-    if len(data) > MAX_UPLOAD_BYTES:
-        raise too_large(len(data), filename)
+    """Parse an uploaded file from its spooled copy (a CSV streamed, ``upload``); a broken one
+    is a 422 naming its file, line and field."""
+    size = file.seek(0, io.SEEK_END)
+    if size > MAX_UPLOAD_BYTES:
+        raise too_large(size, filename)
     if format is not None and format not in FORMATS:
         raise _field_problem("format", f"'{format}' is not one of {', '.join(FORMATS)}")
     try:
-        channels = read_measurement(data, mapping=mapping, format=format, name=filename)
+        channels = upload.read_measurement_file(file, mapping=mapping, format=format, name=filename)
     except MeasurementError as exc:
         raise measurement_problem(exc) from None
     except Exception as exc:  # a reader's library choked: still the file's fault
@@ -212,10 +215,6 @@ def _insert(
         )
         conn.execute(CHANNELS.insert(), rows)
         idempotency.record(conn, idem, measurement_id)
-
-
-def sha256_bytes(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
 
 
 def sha256_json(body: Any) -> str:
