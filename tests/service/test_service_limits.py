@@ -1,6 +1,6 @@
 """The API process's limits: a token bucket per API key (429 with Retry-After), measurement
-uploads read at once (503 with Retry-After), and the streamed CSV reader of uploads, which
-answers as the solver's reader does and holds a fraction of the file in memory."""
+uploads read at once (503 with Retry-After), and an uploaded CSV read from its spooled file in
+a fraction of its size (the reader's answers: tests/validation/test_io_csv.py)."""
 
 from __future__ import annotations
 
@@ -25,8 +25,6 @@ from service.measurements import upload
 from service.measurements.models import Measurement
 from service.settings import Settings
 from service.tenants.service import create_api_key
-from solver.validation import MeasurementError
-from solver.validation.io.io_csv import read_measurement_csv
 
 
 @pytest.fixture
@@ -215,108 +213,7 @@ def test_two_uploads_at_once_past_the_limit(
     assert measurements_stored(db) == 1
 
 
-# --- the streamed CSV reader ------------------------------------------------------------------
-
-GOOD = {
-    "plain": "time_s,bfd [mm]\n0,1\n1e-6,2\n2e-6,3\n",
-    "repeats, directives, missing cells": (
-        "# a comment\n# cfc bfd 1000\n# sigma bfd 0.05\n"
-        "time_s,bfd#1 [mm],bfd#2 [mm],plate.back_velocity [mm/ms]\n"
-        "0,1,,5\n\n1e-6, 2 ,2.5,6\n2e-6,3,3.5,\n3e-6,4,4.5,8\n"
-    ),
-    "BOM and CRLF": "\ufefftime_s,bfd [mm]\r\n0,1\r\n1e-6,2\r\n",
-    "CR only and a form feed": "time_s,bfd [cm]\r0,1\r1e-6,2\x0c2e-6,3\r",
-    "no final newline, ms": "time_s,bfd [m]\n0,0.001\n1e-3,0.002",
-}
-BAD = {
-    "no header": "# only a comment\n\n",
-    "bad directive after a bad header": "time_s,bfd [furlong]\n0,1\n# cfc bfd\n",
-    "bad header": "time_s,bfd [furlong]\n0,1\n1,2\n",
-    "first column": "t,bfd [mm]\n0,1\n1,2\n",
-    "one row and a bad cell": "time_s,bfd [mm]\n0,x\n",
-    "cell count": "time_s,bfd [mm]\n0,1\n1e-6,2,3\n2e-6,x\n",
-    "time missing": "time_s,bfd [mm]\n0,1\n,2\n",
-    "not finite": "time_s,bfd [mm]\n0,1\n1e-6,nan\n2e-6,oops\n",
-    "time does not increase": "time_s,bfd [mm]\n0,1\n1e-6,2\n2e-6,3\n2e-6,4\n",
-    "plain and repeat": "time_s,bfd [mm],bfd#1 [mm]\n0,1,1\n1e-6,2,2\n",
-    "repeat twice": "time_s,bfd#1 [mm],bfd#1 [m]\n0,1,1\n1e-6,2,2\n",
-    "directive names no column": "# cfc heart.disp 60\ntime_s,bfd [mm]\n0,1\n1e-6,2\n",
-    "second cfc": "# cfc bfd 60\n# CFC bfd 60\ntime_s,bfd [mm]\n0,1\n1e-6,2\n",
-    "bad sigma": "# sigma bfd -1\ntime_s,bfd [mm]\n0,1\n1e-6,2\n",
-    "no samples": "time_s,bfd [mm]\n0,\n1e-6,\n",
-}
-PAST_READ_AHEAD = b"# padding\n" * 4000  # the text reader decodes 8 kB at a time
-LATIN1 = {  # not UTF-8 somewhere: the whole file is read as ISO-8859-1
-    "good": "time_s,bfd [mm]\n# caf\xe9\n0,1\n1e-6,2\n".encode("latin-1"),
-    "an error before the byte that is not UTF-8": (
-        "time_s,bfd [mm]\n0,1\n1e-6,\u00e9\n".encode() + PAST_READ_AHEAD + b"# \xe9\n"
-    ),
-    "a bad directive before it": (
-        "# cfc b\u00e9\ntime_s,bfd [mm]\n0,1\n1e-6,2\n".encode() + PAST_READ_AHEAD + b"\xff"
-    ),
-}
-
-
-def _both(data: bytes) -> tuple[Any, Any]:
-    """(the solver's answer, the streamed reader's answer): a ChannelSet or the error."""
-    answers = []
-    for read in (
-        lambda: read_measurement_csv(data, name="m.csv"),
-        lambda: upload.read_csv(io.BytesIO(data), label="m.csv"),
-    ):
-        try:
-            answers.append(read())
-        except MeasurementError as exc:
-            answers.append(exc)
-    return answers[0], answers[1]
-
-
-def _same(expected: Any, got: Any) -> None:
-    if isinstance(expected, MeasurementError):
-        assert isinstance(got, MeasurementError), got
-        assert (str(got), got.line, got.field) == (str(expected), expected.line, expected.field)
-        return
-    assert not isinstance(got, MeasurementError), got
-    assert list(got.channels) == list(expected.channels)
-    for name, want in expected.channels.items():
-        have = got.channels[name]
-        assert (have.unit, have.cfc, have.sigma, have.source) == (
-            want.unit,
-            want.cfc,
-            want.sigma,
-            want.source,
-        )
-        np.testing.assert_array_equal(have.time_s, want.time_s)
-        np.testing.assert_array_equal(have.values, want.values)
-        assert len(have.repeats) == len(want.repeats)
-        for a, b in zip(have.repeats, want.repeats, strict=True):
-            np.testing.assert_array_equal(a, b)
-
-
-@pytest.mark.parametrize("block_values", [1, 5, upload.BLOCK_VALUES])
-@pytest.mark.parametrize(
-    "data",
-    [pytest.param(t.encode(), id=k) for k, t in {**GOOD, **BAD}.items()]
-    + [pytest.param(b, id=f"latin-1: {k}") for k, b in LATIN1.items()],
-)
-def test_streamed_reader_answers_as_the_solvers(
-    data: bytes, block_values: int, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    monkeypatch.setattr(upload, "BLOCK_VALUES", block_values)
-    expected, got = _both(data)
-    _same(expected, got)
-
-
-def test_the_cases_reach_every_answer() -> None:
-    """The cases above are no parity by accident: each good one reads, each bad one fails
-    with its own message."""
-    for text in GOOD.values():
-        assert not isinstance(_both(text.encode())[0], MeasurementError)
-    messages = {str(_both(text.encode())[0]) for text in BAD.values()}
-    assert len(messages) == len(BAD)
-    latin = _both(LATIN1["an error before the byte that is not UTF-8"])[1]
-    assert "'Ã©' is not a finite number" in str(latin)
-    assert "got 'bÃ©'" in str(_both(LATIN1["a bad directive before it"])[1])
+# --- an upload's CSV read from its spooled file ---------------------------------------------
 
 
 def _big_csv(rows: int) -> bytes:
@@ -338,7 +235,6 @@ def test_a_large_csv_is_read_in_a_fraction_of_its_size() -> None:
     finally:
         tracemalloc.stop()
     assert channels["bfd"].time_s.size == 60_000
-    # blocks of float64 rows, then the channels (their mean of repeats most of it); the
-    # solver's reader, holding the text, its lines and their cells, peaks near 11 times the
-    # file's size
+    # blocks of float64 rows, then the channels (their mean of repeats most of it); a reader
+    # holding the text, its lines and their cells peaks near 11 times the file's size
     assert peak < 3 * len(data), f"{peak / 2**20:.1f} MiB for {len(data) / 2**20:.1f} MiB"

@@ -5,6 +5,15 @@ Reading: first column ``time_s`` (increasing), then ``<channel> [<unit>]`` or
 comments, of which ``# cfc <channel> <class>`` and
 ``# sigma <channel> <value in the column's unit>`` are directives.
 Units are converted to SI (``units.py``). Every error names the file, line and column.
+
+One reader, ``read_csv_stream``: it parses a binary file line by line into blocks of float64
+rows, then into one array per column, so the file's text, its lines and its cells are never in
+memory whole. The whole file is UTF-8 (with or without BOM), else ISO-8859-1; of several errors
+the file answers with the first in a fixed order: a bad directive line, no header, a bad header,
+too few or too many rows, the first bad row, time not increasing, the channels' columns, the
+directives' values, a channel without samples. ``read_measurement_csv`` reads bytes, a path or
+a file whole (under the size limit) and hands them to it.
+
 Writing: ``write_histories_csv`` is what ``babt run --histories`` and the API's csv format emit.
 """
 
@@ -14,6 +23,8 @@ import io
 import math
 import os
 import re
+from array import array
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
@@ -22,101 +33,178 @@ import numpy as np
 from ...result import Histories
 from ..channelset import MAX_SAMPLES, ChannelSet, make_channel
 from ..errors import MeasurementError
-from .inputs import (
-    Source,
-    check_channel_name,
-    check_limits,
-    decode_text,
-    expected_unit,
-    read_source,
-)
+from .inputs import Source, check_channel_name, check_limits, expected_unit, read_source
 from .units import accepted_units, dimension_matches, to_si
 
 _COLUMN = re.compile(r"^(?P<name>[^\[\]#]+?)\s*(?:#(?P<k>[^\s\[]*))?\s*\[(?P<unit>[^\]]*)\]\s*$")
+BLOCK_VALUES = 32_768
+"""Values parsed as Python floats before they become a float64 block (about 1 MiB of them)."""
 
 
 def read_measurement_csv(source: Source, *, name: str | None = None) -> ChannelSet:
     """Parse a measurement CSV into a ChannelSet (SI units); a bad file raises MeasurementError."""
     data, label = read_source(source, name=name)
-    lines = decode_text(data, label).splitlines()
-    directives: list[tuple[int, str, str, str]] = []  # (line, kind, channel, value)
+    return read_csv_stream(io.BytesIO(data), name=label)
+
+
+def read_csv_stream(file: IO[bytes], *, name: str) -> ChannelSet:
+    """The measurement CSV in a seekable binary ``file``, parsed line by line (module doc);
+    a bad file raises MeasurementError naming ``name``."""
+    for encoding in ("utf-8-sig", "iso-8859-1"):
+        file.seek(0)
+        text = io.TextIOWrapper(file, encoding=encoding, newline=None)
+        try:
+            scan = _scan(text, name)
+        except UnicodeDecodeError:  # not UTF-8 somewhere: the whole file is ISO-8859-1
+            continue
+        finally:
+            text.detach()
+        return _channels(scan, name)
+    raise AssertionError("ISO-8859-1 decodes every byte")
+
+
+@dataclass
+class _Scan:
+    """What one pass over the lines found; each error is the first of its kind."""
+
+    directives: list[tuple[int, str, str, str]] = field(default_factory=list)
     header: list[str] | None = None
-    header_line = 0
-    rows: list[tuple[int, list[str]]] = []
-    for number, raw in enumerate(lines, start=1):
-        line = raw.strip()
-        if not line:
+    header_line: int = 0
+    columns: dict[int, tuple[str, int, float, str, str]] | None = None
+    header_error: MeasurementError | None = None
+    n_rows: int = 0
+    row_error: MeasurementError | None = None
+    blocks: list[np.ndarray] = field(default_factory=list)
+    row_lines: array[int] = field(default_factory=lambda: array("q"))
+
+
+def _scan(text: IO[str], label: str) -> _Scan:
+    """Every line of ``text`` (to its end, so that a decoding error anywhere is found)."""
+    scan = _Scan()
+    pending: list[float] = []
+    number = 0
+    for physical in text:
+        for raw in physical.splitlines():  # every line break of str.splitlines
+            number += 1
+            line = raw.strip()
+            if not line:
+                continue
+            if line.startswith("#"):
+                words = line[1:].split()
+                if words and words[0].lower() in ("cfc", "sigma"):
+                    if len(words) != 3:
+                        error = MeasurementError(
+                            f"'# {words[0]}' takes a channel and a number, "
+                            f"got {' '.join(words[1:])!r}",
+                            file=label,
+                            line=number,
+                            field=words[0].lower(),
+                        )
+                        for _ in text:  # the encoding is the whole file's: read it to the end
+                            pass
+                        raise error
+                    scan.directives.append((number, words[0].lower(), words[1], words[2]))
+                continue
+            cells = [c.strip() for c in line.split(",")]
+            if scan.header is None:
+                scan.header, scan.header_line = cells, number
+                try:
+                    scan.columns = _parse_header(cells, label, number)
+                except MeasurementError as exc:
+                    scan.header_error = exc
+                continue
+            scan.n_rows += 1
+            if scan.header_error or scan.row_error or scan.n_rows > MAX_SAMPLES:
+                continue  # counted only: an earlier error is what the file answers
+            values = _row(cells, scan.header, scan.header_line, number, label)
+            if isinstance(values, MeasurementError):
+                scan.row_error = values
+                continue
+            pending += values
+            scan.row_lines.append(number)
+            if len(pending) >= BLOCK_VALUES:
+                scan.blocks.append(np.array(pending, dtype=float).reshape(-1, len(values)))
+                pending = []
+    if pending:
+        scan.blocks.append(np.array(pending, dtype=float).reshape(-1, len(scan.header or ())))
+    return scan
+
+
+def _row(
+    cells: list[str], header: list[str], header_line: int, number: int, label: str
+) -> list[float] | MeasurementError:
+    """One data row's values (NaN for an empty cell), or the error it answers with."""
+    n_col = len(header)
+    if len(cells) != n_col:
+        return MeasurementError(
+            f"{len(cells)} cells, but the header (line {header_line}) has {n_col} columns",
+            file=label,
+            line=number,
+        )
+    try:
+        values = [float(cell) for cell in cells]
+    except ValueError:
+        pass
+    else:
+        if all(map(math.isfinite, values)):
+            return values
+    values = []
+    for c, cell in enumerate(cells):
+        if cell == "":
+            if c == 0:
+                return MeasurementError(
+                    "time is missing", file=label, line=number, field=f"column 1 ({header[0]})"
+                )
+            values.append(math.nan)
             continue
-        if line.startswith("#"):
-            words = line[1:].split()
-            if words and words[0].lower() in ("cfc", "sigma"):
-                if len(words) != 3:
-                    raise MeasurementError(
-                        f"'# {words[0]}' takes a channel and a number, got {' '.join(words[1:])!r}",
-                        file=label,
-                        line=number,
-                        field=words[0].lower(),
-                    )
-                directives.append((number, words[0].lower(), words[1], words[2]))
-            continue
-        cells = [c.strip() for c in line.split(",")]
-        if header is None:
-            header, header_line = cells, number
-        else:
-            rows.append((number, cells))
+        try:
+            value = float(cell)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value):
+            return MeasurementError(
+                f"{cell!r} is not a finite number",
+                file=label,
+                line=number,
+                field=f"column {c + 1} ({header[c]})",
+            )
+        values.append(value)
+    return values
+
+
+def _channels(scan: _Scan, label: str) -> ChannelSet:
+    """The ChannelSet of a scanned file, or its first error in the order of the module doc."""
+    header, header_line = scan.header, scan.header_line
     if header is None:
         raise MeasurementError(
             "no header line (expected 'time_s,<channel> [<unit>],...')", file=label
         )
-    columns = _parse_header(header, label, header_line)
-    if len(rows) < 2:
-        raise MeasurementError(f"{len(rows)} data rows; at least 2 are needed", file=label)
-    if len(rows) > MAX_SAMPLES:
-        raise MeasurementError(f"{len(rows)} rows; the limit is {MAX_SAMPLES}", file=label)
+    if scan.header_error is not None:
+        raise scan.header_error
+    assert scan.columns is not None
+    columns = scan.columns
+    if scan.n_rows < 2:
+        raise MeasurementError(f"{scan.n_rows} data rows; at least 2 are needed", file=label)
+    if scan.n_rows > MAX_SAMPLES:
+        raise MeasurementError(f"{scan.n_rows} rows; the limit is {MAX_SAMPLES}", file=label)
+    if scan.row_error is not None:
+        raise scan.row_error
+    blocks = scan.blocks
 
-    n_col = len(header)
-    table = np.full((len(rows), n_col), np.nan)
-    for r, (number, cells) in enumerate(rows):
-        if len(cells) != n_col:
-            raise MeasurementError(
-                f"{len(cells)} cells, but the header (line {header_line}) has {n_col} columns",
-                file=label,
-                line=number,
-            )
-        for c, cell in enumerate(cells):
-            if cell == "":
-                if c == 0:
-                    raise MeasurementError(
-                        "time is missing", file=label, line=number, field=f"column 1 ({header[0]})"
-                    )
-                continue
-            try:
-                value = float(cell)
-            except ValueError:
-                value = math.nan
-                bad = True
-            else:
-                bad = not math.isfinite(value)
-            if bad:
-                raise MeasurementError(
-                    f"{cell!r} is not a finite number",
-                    file=label,
-                    line=number,
-                    field=f"column {c + 1} ({header[c]})",
-                )
-            table[r, c] = value
-    time_s = table[:, 0]
+    def column(c: int) -> np.ndarray:  # one column at a time: never a copy of the whole table
+        return np.concatenate([b[:, c] for b in blocks]) if len(blocks) > 1 else blocks[0][:, c]
+
+    time_s = column(0).copy()
     steps = np.diff(time_s)
     if np.any(steps <= 0):
         r = int(np.argmax(steps <= 0)) + 1
         raise MeasurementError(
             f"time {time_s[r]!r} s does not increase (previous {time_s[r - 1]!r} s)",
             file=label,
-            line=rows[r][0],
+            line=scan.row_lines[r],
             field=f"column 1 ({header[0]})",
         )
 
-    # group columns by channel
     groups: dict[str, list[tuple[int, int, float, str, str]]] = {}
     for c, (chan, k, factor, si_unit, unit) in columns.items():
         groups.setdefault(chan, []).append((k, c, factor, si_unit, unit))
@@ -136,48 +224,11 @@ def read_measurement_csv(source: Source, *, name: str | None = None) -> ChannelS
                 f"repeat numbers of '{chan}' appear twice", file=label, line=header_line, field=chan
             )
 
-    cfc: dict[str, float] = {}
-    sigma: dict[str, float] = {}
-    for number, kind, chan, text in directives:
-        field = f"{kind} {chan}"
-        if chan not in groups:
-            raise MeasurementError(
-                f"'# {kind}' names channel '{chan}', which has no column",
-                file=label,
-                line=number,
-                field=field,
-            )
-        try:
-            value = float(text)
-        except ValueError:
-            value = math.nan
-        if kind == "cfc":
-            if not (math.isfinite(value) and value > 0):
-                raise MeasurementError(
-                    f"CFC class {text!r} must be a positive number",
-                    file=label,
-                    line=number,
-                    field=field,
-                )
-            if chan in cfc:
-                raise MeasurementError("second '# cfc' line", file=label, line=number, field=field)
-            cfc[chan] = value
-        else:
-            if not (math.isfinite(value) and value >= 0):
-                raise MeasurementError(
-                    f"sigma {text!r} must be a number >= 0", file=label, line=number, field=field
-                )
-            if chan in sigma:
-                raise MeasurementError(
-                    "second '# sigma' line", file=label, line=number, field=field
-                )
-            first = sorted(groups[chan])[0]
-            sigma[chan] = value * first[2]  # in the unit of the channel's first column
-
+    cfc, sigma = _directive_values(scan.directives, groups, label)
     out = ChannelSet(source=label, format="csv")
     for chan, group in groups.items():
         group.sort()
-        curves = [table[:, c] * factor for _, c, factor, _, _ in group]
+        curves = [column(c) * factor for _, c, factor, _, _ in group]
         if not any(np.any(np.isfinite(cv)) for cv in curves):
             raise MeasurementError(
                 f"channel '{chan}' has no samples", file=label, field=header[group[0][1]]
@@ -192,6 +243,52 @@ def read_measurement_csv(source: Source, *, name: str | None = None) -> ChannelS
             source=label,
         )
     return out
+
+
+def _directive_values(
+    directives: list[tuple[int, str, str, str]],
+    groups: dict[str, list[tuple[int, int, float, str, str]]],
+    label: str,
+) -> tuple[dict[str, float], dict[str, float]]:
+    """``# cfc`` and ``# sigma`` by channel (sigma in SI, from its first column's unit)."""
+    cfc: dict[str, float] = {}
+    sigma: dict[str, float] = {}
+    for number, kind, chan, text in directives:
+        where = f"{kind} {chan}"
+        if chan not in groups:
+            raise MeasurementError(
+                f"'# {kind}' names channel '{chan}', which has no column",
+                file=label,
+                line=number,
+                field=where,
+            )
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if kind == "cfc":
+            if not (math.isfinite(value) and value > 0):
+                raise MeasurementError(
+                    f"CFC class {text!r} must be a positive number",
+                    file=label,
+                    line=number,
+                    field=where,
+                )
+            if chan in cfc:
+                raise MeasurementError("second '# cfc' line", file=label, line=number, field=where)
+            cfc[chan] = value
+        else:
+            if not (math.isfinite(value) and value >= 0):
+                raise MeasurementError(
+                    f"sigma {text!r} must be a number >= 0", file=label, line=number, field=where
+                )
+            if chan in sigma:
+                raise MeasurementError(
+                    "second '# sigma' line", file=label, line=number, field=where
+                )
+            first = sorted(groups[chan])[0]
+            sigma[chan] = value * first[2]
+    return cfc, sigma
 
 
 def _parse_header(
