@@ -199,7 +199,7 @@ def _channels(scan: _Scan, label: str) -> ChannelSet:
     if np.any(steps <= 0):
         r = int(np.argmax(steps <= 0)) + 1
         raise MeasurementError(
-            f"time {time_s[r]!r} s does not increase (previous {time_s[r - 1]!r} s)",
+            f"time {float(time_s[r])!r} s does not increase (previous {float(time_s[r - 1])!r} s)",
             file=label,
             line=scan.row_lines[r],
             field=f"column 1 ({header[0]})",
