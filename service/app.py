@@ -13,7 +13,7 @@ from contextlib import asynccontextmanager
 from fastapi import APIRouter, Depends, FastAPI
 from prometheus_client import CollectorRegistry
 
-from . import health, problems
+from . import health, landing, openapi_docs, problems
 from .comparisons import routes as comparisons_routes
 from .db import Database
 from .effects import routes as effects_routes
@@ -50,6 +50,8 @@ def create_app(settings: Settings | None = None, db: Database | None = None) -> 
         version=_version(),
         summary="Behind-armour blunt trauma simulations as a job service",
         lifespan=lifespan,
+        docs_url=None,  # openapi_docs serves /docs and /redoc without a CDN
+        redoc_url=None,
     )
     app.state.settings = settings
     app.state.db = database
@@ -68,6 +70,8 @@ def create_app(settings: Settings | None = None, db: Database | None = None) -> 
     json_only = [Depends(problems.require_json)]
     for router in ROUTERS:
         app.include_router(router, dependencies=None if router in JSON_EXEMPT else json_only)
+    openapi_docs.install(app)
+    landing.install(app)
     return app
 
 

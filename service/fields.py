@@ -1,9 +1,11 @@
 """Input types shared by every route, so that what the database cannot store is a 422 naming
 the field: integers within a 32-bit ``INTEGER`` column, text without NUL characters (PostgreSQL
-text cannot hold them), resource ids as path parameters, and model channel names."""
+text cannot hold them) and without lone surrogates (``"\ud800"`` in JSON: no UTF-8 encodes
+them), resource ids as path parameters, and model channel names."""
 
 from __future__ import annotations
 
+import re
 from typing import Annotated
 
 from fastapi import Path, Query
@@ -16,11 +18,24 @@ from .problems import Problem
 INT32_MAX = 2**31 - 1
 """The largest value of an ``INTEGER`` column (PostgreSQL; SQLite's is larger)."""
 NUL_MESSAGE = "must not contain NUL characters"
+SURROGATE_MESSAGE = "must not contain lone surrogates (\\ud800 to \\udfff): they are not text"
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def text_error(value: str) -> str | None:
+    """Why the database cannot store ``value`` as text (None when it can)."""
+    if "\x00" in value:
+        return NUL_MESSAGE
+    if _SURROGATE.search(value):
+        return SURROGATE_MESSAGE
+    return None
 
 
 def no_nul(value: str) -> str:
-    if "\x00" in value:
-        raise ValueError(NUL_MESSAGE)
+    """``value``, or a ValueError when the database cannot store it (``text_error``)."""
+    error = text_error(value)
+    if error is not None:
+        raise ValueError(error)
     return value
 
 
@@ -46,8 +61,9 @@ def field_problem(field: str, message: str) -> Problem:
 
 def check_text(field: str, value: str | None) -> str | None:
     """``value`` unchanged, or a 422 naming ``field`` when the database cannot store it."""
-    if value is not None and "\x00" in value:
-        raise field_problem(field, NUL_MESSAGE)
+    error = None if value is None else text_error(value)
+    if error is not None:
+        raise field_problem(field, error)
     return value
 
 

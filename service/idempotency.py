@@ -9,6 +9,7 @@ is written in the transaction that creates the resource, so a crash leaves neith
 from __future__ import annotations
 
 import hashlib
+import json
 from dataclasses import dataclass
 from datetime import datetime
 from typing import Any, cast
@@ -66,8 +67,18 @@ def check_key(key: str) -> str:
 
 
 def request_sha256(body: Any) -> str:
-    """The hash of a JSON-able body (RFC 8785 canonical form), or of raw bytes."""
-    data = body if isinstance(body, bytes) else rfc8785.dumps(body)
+    """The hash of a JSON-able body (RFC 8785 canonical form), or of raw bytes. A body that
+    RFC 8785 cannot write (an integer beyond 2**53 or a lone surrogate in a free-form member
+    such as a revision's ``spec_patch``) is hashed as sorted JSON behind a prefix that no
+    RFC 8785 text starts with, so that the request is answered as it is without a key (its
+    own validation decides)."""
+    if isinstance(body, bytes):
+        data = body
+    else:
+        try:
+            data = rfc8785.dumps(body)
+        except (rfc8785.CanonicalizationError, UnicodeError):
+            data = b"\x00" + json.dumps(body, sort_keys=True, separators=(",", ":")).encode()
     return hashlib.sha256(data).hexdigest()
 
 

@@ -69,6 +69,21 @@ def plain(text: str) -> str:
     return _NUMPY_REPR.sub(r"\1", text)
 
 
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def _encodable(node: Any) -> Any:
+    """``node`` with each lone surrogate of its texts written as JSON writes it (``\\ud800``):
+    a problem that quotes the client's text must still encode as UTF-8."""
+    if isinstance(node, str):
+        return _SURROGATE.sub(lambda m: f"\\u{ord(m.group()):04x}", node)
+    if isinstance(node, dict):
+        return {_encodable(k): _encodable(v) for k, v in node.items()}
+    if isinstance(node, list | tuple):
+        return [_encodable(v) for v in node]
+    return node
+
+
 def _slug(status: int, title: str | None) -> str:
     return (title or _TITLES.get(status, "error")).lower().replace(" ", "-")
 
@@ -97,7 +112,7 @@ def problem_body(
             else e
             for e in body["errors"]
         ]
-    return body
+    return _encodable(body)
 
 
 def problem_response(
@@ -208,6 +223,21 @@ def install(app: FastAPI) -> None:
         # field type caught: still the client's input, never a 500.
         log.warning("database refused a value on %s: %s", request.url.path, type(exc).__name__)
         detail = "a value is out of range or holds a character the database cannot store"
+        return problem_response(
+            422,
+            detail,
+            instance=request.url.path,
+            slug="validation-error",
+            errors=[{"field": "(request)", "message": detail}],
+        )
+
+    @app.exception_handler(UnicodeEncodeError)
+    async def _not_text(request: Request, exc: UnicodeEncodeError) -> JSONResponse:
+        # A lone surrogate ("\ud800" in JSON) that no field type caught, met where text is
+        # encoded (a dictionary key under validation, the database's driver): the client's.
+        if "surrogates" not in str(exc.reason):
+            return await _internal(request, exc)
+        detail = "a text holds a lone surrogate (\\ud800 to \\udfff), which is not text"
         return problem_response(
             422,
             detail,

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable, Iterable
 from typing import Annotated, Any, Literal
 
 import rfc8785
@@ -27,6 +28,20 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
 
+def _one_of(names: Callable[[], Iterable[str]]) -> Callable[[dict[str, Any]], None]:
+    """A field's JSON schema ``enum`` of ``names()``, read when the schema is made (the check
+    itself is the field's validator; the schema only shows it)."""
+
+    def extra(schema: dict[str, Any]) -> None:
+        schema["enum"] = list(names())
+
+    return extra
+
+
+def _presets(kind: str) -> Callable[[dict[str, Any]], None]:
+    return _one_of(lambda: presets.names(kind))
+
+
 def _known(kind: str, name: str) -> str:
     if name not in presets.names(kind):
         raise ValueError(f"unknown preset '{name}'; known: {', '.join(presets.names(kind))}")
@@ -34,7 +49,7 @@ def _known(kind: str, name: str) -> str:
 
 
 class Projectile(_Strict):
-    preset: str = "type53_api"
+    preset: Annotated[str, Field(json_schema_extra=_presets("projectiles"))] = "type53_api"
     velocity_m_s: Annotated[float, Field(ge=1, le=2000)]
     obliquity_deg: Annotated[float, Field(ge=0, le=60)] = 0.0
     mass_g: Annotated[float, Field(ge=1, le=100)] | None = None
@@ -47,7 +62,7 @@ class Projectile(_Strict):
 
 
 class Layer(_Strict):
-    material: str
+    material: Annotated[str, Field(json_schema_extra=_presets("materials"))]
     thickness_mm: Annotated[float, Field(ge=0.1, le=100)]
     width_mm: Annotated[float, Field(gt=0, le=2000)]
     height_mm: Annotated[float, Field(gt=0, le=2000)]
@@ -64,7 +79,7 @@ class Layer(_Strict):
 
 
 class Armor(_Strict):
-    preset: str = "sic10_uhmwpe12"
+    preset: Annotated[str, Field(json_schema_extra=_presets("armors"))] = "sic10_uhmwpe12"
     layers: Annotated[list[Layer], Field(min_length=1, max_length=10)] | None = None
     curvature_radius_mm: Annotated[float, Field(ge=100, le=10000)] | None = None
     standoff_mm: Annotated[float, Field(ge=0, le=50)] | None = None
@@ -76,7 +91,9 @@ class Armor(_Strict):
 
 
 class ImpactSite(_Strict):
-    preset: str = "am50_right_anterior"
+    preset: Annotated[str, Field(json_schema_extra=_presets("impact_sites"))] = (
+        "am50_right_anterior"
+    )
     muscle_d0_mm: Annotated[float, Field(ge=5, le=100)] | None = None
     # VClocal from D_local filtered at this SAE J211 / ISO 6487 class (None: unfiltered)
     vc_filter_cfc: Literal[60, 180, 600, 1000] | None = None
@@ -85,7 +102,13 @@ class ImpactSite(_Strict):
     vc_region_radius_mm: Annotated[float, Field(ge=0, le=30)] = 10.0
     vc_sample_us: Annotated[float, Field(ge=1, le=50)] = 10.0
     vc_sample_phase_us: Annotated[float, Field(ge=0, le=50)] = 0.0
-    materials: dict[str, str] | None = None
+    materials: (
+        dict[
+            Annotated[str, Field(json_schema_extra=_one_of(lambda: TISSUES))],
+            Annotated[str, Field(json_schema_extra=_one_of(lambda: TISSUES[:-1]))],
+        ]
+        | None
+    ) = None
 
     @field_validator("preset")
     @classmethod
@@ -109,7 +132,7 @@ class ImpactSite(_Strict):
 
 
 class EffectUse(_Strict):
-    name: str
+    name: Annotated[str, Field(json_schema_extra=_one_of(lambda: sorted(declared())))]
     params: dict[str, float] = Field(default_factory=dict)
 
     @model_validator(mode="after")

@@ -141,6 +141,13 @@ def test_installed_babt_serve_migrates_a_new_database(tmp_path: Path) -> None:
             "schema": head_revision(),
             "workers": {"state": "none", "ready": 0, "warming_up": 0, "started_here": 0},
         }
+        # the landing page (package data) and the docs' assets (fastapi-offline's) are there
+        for page, expected in (("/", "make run"), ("/docs", "/docs/assets/swagger-ui.css")):
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}{page}", timeout=10) as r:
+                assert expected in r.read().decode(), page
+        asset = f"http://127.0.0.1:{port}/docs/assets/swagger-ui-bundle.js"
+        with urllib.request.urlopen(asset, timeout=10) as r:
+            assert r.status == 200 and len(r.read()) > 100_000
         with sqlite3.connect(db_path) as conn:
             (version,) = conn.execute("SELECT version_num FROM alembic_version").fetchone()
         assert version == head_revision()
