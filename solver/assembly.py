@@ -151,7 +151,12 @@ def build_laminate(expanded: ExpandedSpec, mesh_scale: float, clamped: bool):
         slip_stress=lam["drawin_flow_stress_pa"],
         slip_hardening=lam.get("drawin_hardening_pa", 0.0),
         fail_strain=lam["failure_strain"],
-        bending_factor=lam["bending_factor"],
+        bending_residual=lam["delaminated_bending_factor"],
+        delamination_strength=lam["interlaminar_shear_strength_pa"],
+        delamination_soften=lam["delamination_softening"],
+        tile_modulus=cer.get("youngs_modulus_pa", 0.0),
+        tile_poisson=cer.get("poisson_ratio", 0.0),
+        tile_shear_modulus=cer.get("shear_modulus_pa", 0.0),
     )
     radius = equivalent_radius(back.width_mm * 1e-3, back.height_mm * 1e-3)
     n_seg = max(8, int(math.ceil(radius / (PLATE_SEGMENT_M * mesh_scale))))
@@ -161,6 +166,8 @@ def build_laminate(expanded: ExpandedSpec, mesh_scale: float, clamped: bool):
         for layer in layers[:-1]
     )
     cer_rho = cer["density_kg_m3"]
+    # the struck tile: its own size, or the whole strike face when it is one piece
+    tile = ceramic.tile_mm or math.sqrt(ceramic.width_mm * ceramic.height_mm)
     plate = build_plate(
         radius=radius,
         n_segments=n_seg,
@@ -168,6 +175,8 @@ def build_laminate(expanded: ExpandedSpec, mesh_scale: float, clamped: bool):
         ceramic_thickness=cer_mu / cer_rho,
         ceramic_density=cer_rho,
         ceramic_radius=equivalent_radius(ceramic.width_mm * 1e-3, ceramic.height_mm * 1e-3),
+        tile_thickness=ceramic.thickness_mm * 1e-3 if "youngs_modulus_pa" in cer else 0.0,
+        tile_radius=equivalent_radius(tile * 1e-3, tile * 1e-3),
     )
     n = plate.n_nodes
     pfix = np.zeros((n, 3))

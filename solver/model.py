@@ -23,6 +23,7 @@ from .assembly import (
     build_tissue,
     contact_arrays,
 )
+from .carrier import strap_rows
 from .effects import Effect, catalog
 from .errors import SolverCancelled, SolverError
 from .kernels import ledger as lg
@@ -135,7 +136,15 @@ def build_shot(
         gap0=gap0,
         dt_contact=dt_c,
         probes=probes,
-        source=np.zeros((0, tl.N_SRC)),
+        source=(
+            strap_rows(
+                plate.n_nodes - 1,
+                expanded.armor.carrier_preload_n,
+                expanded.armor.carrier_stiffness_n_mm * 1e3,
+            )
+            if has_tissue and site.get("edge") != "clamped"
+            else np.zeros((0, tl.N_SRC))
+        ),
         geometry=geom,
         d0_mm=expanded.impact_site.muscle_d0_mm if setup == "thorax" else None,
         vc_filter_cfc=expanded.impact_site.vc_filter_cfc,
@@ -166,6 +175,7 @@ def shot_states(model: ShotModel, solver: SolverSettings, n_out: int, out_dt: fl
         mass=plate.mass, rotary_inertia=plate.mass_psi, fixed=model.pfix,
         prescribed_velocity=np.zeros((n_p, 3)), segment_state=plate.seg_state.copy(),
         params=plate.params, force=np.zeros((n_p, 2)), rod_force=np.zeros((n_p, 2)),
+        held_force=np.zeros((n_p, 2)),
         moment=np.zeros(n_p), segment_output=np.zeros((n_p - 1, N_SEG_OUT)),
         half_thickness=float(model.half_thickness), damping_alpha=0.0, active=True,
     )  # fmt: skip
@@ -271,6 +281,7 @@ def run_shot(
         "ledger": energy.at_step.copy(),
         "e0": e0,
         "steps": int(clock[tl.CL_STEPS]),
+        "laminate_steps": int(clock[tl.CL_SUBSTEPS]),
         "dt_min_s": float(clock[tl.CL_DT_MIN]),
         "dt_first_s": float(dt_first),
         "plate_state": laminate.segment_state,
@@ -319,12 +330,13 @@ def source_stable_dt(model: ShotModel) -> float:
     """Stable step of the springs in the source table, 2 sqrt(m/k) per sprung node."""
     dt = 1.0e30
     for row in model.source:
-        kind, k = int(row[tl.SRC_KIND]), row[tl.SRC_AMP]
-        if kind in (3, 4) and k > 0.0:
+        kind = int(row[tl.SRC_KIND])
+        k = row[tl.SRC_DAMP] if kind == 7 else row[tl.SRC_AMP]
+        if kind in (3, 4, 7) and k > 0.0:
             m = (
-                model.plate.mass[int(row[tl.SRC_INDEX])]
-                if kind == 3
-                else model.tissue_mass[int(row[tl.SRC_INDEX])]
+                model.tissue_mass[int(row[tl.SRC_INDEX])]
+                if kind == 4
+                else model.plate.mass[int(row[tl.SRC_INDEX])]
             )
             dt = min(dt, 2.0 * math.sqrt(m / k))
     return dt
@@ -365,7 +377,7 @@ def simulate(
     out_dt = expanded.solver.output_interval_us * 1e-6
     memory = new_memory(expanded)
     summaries, histories = [], []
-    cycles = steps = 0
+    cycles = steps = laminate_steps = 0
     dt_min = math.inf
     n = len(shots)
     for k, shot in enumerate(shots):
@@ -398,8 +410,9 @@ def simulate(
         finish_shot(model, raw, memory, centre)
         summaries.append(summary)
         histories.append(hist)
-        cycles += element_cycles(model, raw["steps"])
+        cycles += element_cycles(model, raw["steps"], raw["laminate_steps"])
         steps += raw["steps"]
+        laminate_steps += raw["laminate_steps"]
         dt_min = min(dt_min, raw["dt_min_s"])
     top = dict(summaries[0])
     if sequence:
@@ -411,6 +424,7 @@ def simulate(
         "effects": [{"name": e.name, "params": p, "version": e.version} for e, p in effects],
         "element_cycles": cycles,
         "steps": steps,
+        "laminate_steps": laminate_steps,
         "dt_min_us": dt_min * 1e6,
         "tissue_elements": model.n_elements,
         "laminate_segments": model.plate.n_nodes - 1,

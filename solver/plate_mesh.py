@@ -64,10 +64,17 @@ def plate_params_from_moduli(
     bending_factor: float = 1.0,
     hoop_tension_only: bool = True,
     slip_hardening: float = 0.0,
+    bending_residual: float = 1.0,
+    delamination_strength: float = 1e30,
+    delamination_soften: float = 0.5,
+    tile_modulus: float = 0.0,
+    tile_poisson: float = 0.0,
+    tile_shear_modulus: float = 0.0,
 ) -> np.ndarray:
     """Parameter vector of ``plate_forces`` from moduli (SI: m, kg/m3, Pa).
 
-    Defaults give an elastic, unbreakable shell (for verification tests).
+    Defaults give an elastic, unbreakable shell without a tile layer and without
+    delamination (for verification tests).
     """
     p = np.zeros(pk.N_PLATE_PARAMS)
     p[pk.P_H] = h
@@ -83,7 +90,17 @@ def plate_params_from_moduli(
     p[pk.P_FAIL_SOFTEN] = fail_soften
     p[pk.P_HOOP_TENSION_ONLY] = 1.0 if hoop_tension_only else 0.0
     p[pk.P_SLIP_HARDENING] = slip_hardening
-    if min(h, rho, E_membrane, fail_strain, fail_soften) <= 0.0 or not 0.0 <= nu_bending < 0.5:
+    p[pk.P_BEND_RESIDUAL] = bending_residual
+    p[pk.P_DELAM_STRENGTH] = delamination_strength
+    p[pk.P_DELAM_SOFTEN] = delamination_soften
+    p[pk.P_TILE_E] = tile_modulus
+    p[pk.P_TILE_NU] = tile_poisson
+    p[pk.P_TILE_G] = tile_shear_modulus
+    if min(h, rho, E_membrane, fail_strain, fail_soften, delamination_soften) <= 0.0:
+        raise ValueError("plate parameters out of range")
+    if not 0.0 <= nu_bending < 0.5 or not 0.0 <= tile_poisson < 0.5:
+        raise ValueError("plate parameters out of range")
+    if not 0.0 < bending_residual <= 1.0 or delamination_strength <= 0.0:
         raise ValueError("plate parameters out of range")
     return p
 
@@ -100,18 +117,26 @@ def plate_params(
     kappa: float = 5.0 / 6.0,
     slip_stress: float,
     fail_strain: float,
-    bending_factor: float,
+    bending_residual: float,
+    delamination_strength: float,
+    delamination_soften: float = 0.5,
     fail_soften: float = 0.25,
     nu_bending: float = 0.0,
     slip_hardening: float = 0.0,
+    tile_modulus: float = 0.0,
+    tile_poisson: float = 0.0,
+    tile_shear_modulus: float = 0.0,
 ) -> np.ndarray:
     """Parameter vector of the UHMWPE laminate from named ply values (SI).
 
     Membrane and bending both use ``effective_membrane_modulus(E1, E2, G12, nu12)``; the
-    bending stiffness is further scaled by ``bending_factor`` (delaminated sub-laminates) [A].
+    bending stiffness starts from the intact stack's (factor 1) and falls with interlaminar
+    shear damage to ``bending_residual`` (the delaminated sub-laminates) [A]. The struck tile's
+    moduli (``tile_*``, 0: no tile layer) make it a Mindlin plate on the same nodes.
     Preset names: density_kg_m3 -> rho, e1_pa, e2_pa, g12_pa, nu12, g13_pa -> G13,
     shear_correction -> kappa, drawin_flow_stress_pa -> slip_stress, failure_strain,
-    bending_factor.
+    delaminated_bending_factor -> bending_residual,
+    interlaminar_shear_strength_pa -> delamination_strength.
     """
     e_m = effective_membrane_modulus(E1, E2, G12, nu12)
     return plate_params_from_moduli(
@@ -125,9 +150,15 @@ def plate_params(
         slip_stress=slip_stress,
         fail_strain=fail_strain,
         fail_soften=fail_soften,
-        bending_factor=bending_factor,
+        bending_factor=1.0,
         hoop_tension_only=True,
         slip_hardening=slip_hardening,
+        bending_residual=bending_residual,
+        delamination_strength=delamination_strength,
+        delamination_soften=delamination_soften,
+        tile_modulus=tile_modulus,
+        tile_poisson=tile_poisson,
+        tile_shear_modulus=tile_shear_modulus,
     )
 
 
@@ -179,11 +210,16 @@ def build_plate(
     ceramic_density: float = 0.0,
     ceramic_radius: float | None = None,
     curvature_radius: float | None = None,
+    tile_thickness: float = 0.0,
+    tile_radius: float = 0.0,
 ) -> PlateMesh:
     """Uniform axisymmetric shell on [0, radius] with ``n_segments`` segments (SI units).
 
     The ceramic (thickness, density, equal-area radius; None = the whole plate) adds
-    translational mass only [A, module docstring]. ``curvature_radius`` None = flat.
+    translational mass [A, module docstring]; over the struck tile's equal-area radius
+    ``tile_radius`` it is also a plate layer of ``tile_thickness`` (stiffness from the
+    parameters' ``P_TILE_*``, rotary inertia ``rho_c h_t^3/12``). ``curvature_radius`` None =
+    flat.
     """
     r0 = np.linspace(0.0, radius, n_segments + 1)
     X0 = np.zeros((n_segments + 1, 2))
@@ -197,6 +233,15 @@ def build_plate(
     a_cer = radius if ceramic_radius is None else min(ceramic_radius, radius)
     mu_c = ceramic_thickness * ceramic_density
     seg_state = init_segment_state(r0, X0, rho * h, mu_c, a_cer)
+    tile_rot = ceramic_density * tile_thickness**3 / 12.0
+    seg_state[:, pk.S_ROT_MU] = rho * h**3 / 12.0
+    if tile_thickness > 0.0:
+        cover = np.clip((tile_radius - r0[:-1]) / np.diff(r0), 0.0, 1.0)
+        on_tile = cover > 0.0
+        seg_state[on_tile, pk.S_TILE_COVER] = cover[on_tile]
+        seg_state[on_tile, pk.S_TILE_H0] = tile_thickness
+        seg_state[on_tile, pk.S_TILE_H] = tile_thickness
+        seg_state[:, pk.S_ROT_MU] += tile_rot * cover
     # slant-length factor per segment (1 for a flat plate)
     slant = seg_state[:, pk.S_L0] / np.diff(r0)
     base = disc_shares(r0, radius)
@@ -209,6 +254,8 @@ def build_plate(
     node_slant[-1] = slant[-1]
     mass = (rho * h * base + mu_c * cer) * node_slant
     rot = rho * h**3 / 12.0 * base * node_slant
+    if tile_thickness > 0.0:
+        rot = rot + tile_rot * disc_shares(r0, tile_radius) * node_slant
     return PlateMesh(r0=r0, X0=X0, mass=mass, mass_psi=rot, seg_state=seg_state, params=params)
 
 
@@ -234,6 +281,7 @@ def init_segment_state(
     s[:, pk.S_PHI0] = np.arctan2(d[:, 1], d[:, 0])
     s[:, pk.S_MU] = mu_plate + np.where(r0[1:] <= ceramic_radius, mu_ceramic, 0.0)
     s[:, pk.S_BEND] = 1.0
+    s[:, pk.S_TILE_HOOP] = 1.0
     if damage is not None:
         s[:, pk.S_DMG] = np.clip(damage, 0.0, 1.0)
     return s

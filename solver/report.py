@@ -108,9 +108,10 @@ def shot_summary(
     return s
 
 
-def element_cycles(model: ShotModel, steps: int) -> int:
-    """PHYSICS.md 3: (tissue elements + laminate segments + rod degrees of freedom) x steps."""
-    return int(steps * (model.n_elements + (model.plate.n_nodes - 1) + 1))
+def element_cycles(model: ShotModel, steps: int, laminate_steps: int) -> int:
+    """PHYSICS.md 3: tissue elements x the loop's steps + (laminate segments + the rod's
+    degree of freedom) x the laminate's sub-steps."""
+    return int(steps * model.n_elements + laminate_steps * ((model.plate.n_nodes - 1) + 1))
 
 
 def group_table(summaries: list[dict[str, Any]]) -> dict[str, Any]:

@@ -179,9 +179,9 @@ def prepare_shot(
     model.px0[:, :] = x0
     model.px[:, :] = x0
     seg = plate.seg_state
-    mu = seg[:, pk.S_MU].copy()
     fresh = init_segment_state(r0, x0, 0.0, 0.0, 0.0, damage=d_seg)
-    fresh[:, pk.S_MU] = mu
+    for column in (pk.S_MU, pk.S_ROT_MU, pk.S_TILE_H0, pk.S_TILE_H, pk.S_TILE_COVER):
+        fresh[:, column] = seg[:, column]
     seg[:, :] = fresh
     log["start_deflection_mm"] = float(w[0] * 1e3)
     log["start_damage_max"] = float(d_seg.max()) if d_seg.size else 0.0

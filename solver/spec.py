@@ -83,6 +83,8 @@ class Armor(_Strict):
     layers: Annotated[list[Layer], Field(min_length=1, max_length=10)] | None = None
     curvature_radius_mm: Annotated[float, Field(ge=100, le=10000)] | None = None
     standoff_mm: Annotated[float, Field(ge=0, le=50)] | None = None
+    carrier_preload_n: Annotated[float, Field(ge=0, le=1000)] | None = None
+    carrier_stiffness_n_mm: Annotated[float, Field(ge=0, le=1000)] | None = None
 
     @field_validator("preset")
     @classmethod
@@ -281,6 +283,8 @@ class ExpandedArmor(_Expanded):
     layers: list[ExpandedLayer]
     curvature_radius_mm: float | None
     standoff_mm: float
+    carrier_preload_n: float
+    carrier_stiffness_n_mm: float
 
 
 class ExpandedImpactSite(_Expanded):
@@ -360,6 +364,16 @@ def expand(spec: JobSpec) -> ExpandedSpec:
                 spec.armor.standoff_mm
                 if spec.armor.standoff_mm is not None
                 else armor["standoff_mm"]
+            ),
+            carrier_preload_n=(
+                spec.armor.carrier_preload_n
+                if spec.armor.carrier_preload_n is not None
+                else armor["carrier_preload_n"]
+            ),
+            carrier_stiffness_n_mm=(
+                spec.armor.carrier_stiffness_n_mm
+                if spec.armor.carrier_stiffness_n_mm is not None
+                else armor["carrier_stiffness_n_mm"]
             ),
         ),
         impact_site=ExpandedImpactSite(

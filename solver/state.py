@@ -52,6 +52,7 @@ class LaminateState(NamedTuple):
     params: np.ndarray  # (N_PARAMS,) moduli, strengths
     force: np.ndarray  # (n, 2) total nodal force
     rod_force: np.ndarray  # (n, 2) the conoid's load alone (its work is booked apart)
+    held_force: np.ndarray  # (n, 2) contact and source forces, held over the sub-steps
     moment: np.ndarray  # (n,)
     segment_output: np.ndarray  # (n-1, N_SEG_OUT) per-segment outputs of the last call
     half_thickness: float  # m: the back face is the mid-surface offset by this
@@ -142,7 +143,7 @@ def empty_laminate() -> LaminateState:
         fixed=np.zeros((0, 3)), prescribed_velocity=np.zeros((0, 3)),
         segment_state=np.zeros((0, plate_kernel.N_SEG_STATE)),
         params=np.zeros(plate_kernel.N_PLATE_PARAMS),
-        force=z2.copy(), rod_force=z2.copy(), moment=z1.copy(),
+        force=z2.copy(), rod_force=z2.copy(), held_force=z2.copy(), moment=z1.copy(),
         segment_output=np.zeros((0, plate_kernel.N_SEG_OUT)), half_thickness=0.0,
         damping_alpha=0.0, active=False,
     )  # fmt: skip

@@ -45,7 +45,10 @@ ARMOUR = {
     "crack_speed_m_s": ("materials", "sic", "parameters.crack_speed_m_s", True),
     "drawin_flow_stress_pa": ("materials", "uhmwpe", "parameters.drawin_flow_stress_pa", True),
     "drawin_hardening_pa": ("materials", "uhmwpe", "parameters.drawin_hardening_pa", False),
-    "bending_factor": ("materials", "uhmwpe", "parameters.bending_factor", True),
+    "delaminated_bending_factor": (
+        "materials", "uhmwpe", "parameters.delaminated_bending_factor", True),
+    "interlaminar_shear_strength_pa": (
+        "materials", "uhmwpe", "parameters.interlaminar_shear_strength_pa", True),
     "g12_pa": ("materials", "uhmwpe", "parameters.g12_pa", True),
     "e1_pa": ("materials", "uhmwpe", "parameters.e1_pa", True),
     "g13_pa": ("materials", "uhmwpe", "parameters.g13_pa", True),

@@ -1,4 +1,4 @@
-"""Backing laminate: axisymmetric fibre-network membrane with Mindlin bending and shear.
+"""Backing laminate and struck tile: axisymmetric fibre-network membrane with Mindlin bending.
 
 PHYSICS.md 2.2. Nodes i = 0..n-1 at reference radius ``r0[i]`` (``r0[0] = 0``) carry the
 translation ``X[i] = (R, W)`` (R radial, W along the shot line, into the body) and the rotation
@@ -37,10 +37,23 @@ Constitutive law per segment (resultants per unit reference length):
   ``sigma_slip/E_m``, so plies break only where friction (or hardening) is high enough: draw-in
   and fibre failure compete, as in real back faces [L: Russell et al. IJIE 60 (2013) 1];
 - bending ``M_s = D (kappa_s + nu kappa_t)``, ``M_t = D (kappa_t + nu kappa_s)``,
-  ``D = f_b b_e E_b h^3 / (12 (1 - nu^2))`` with the bending factor ``f_b`` (delaminated
-  sub-laminates) and the per-segment multiplier ``b_e`` (column S_BEND, 1 unless the
-  ``laminate_delamination`` effect lowers it); ply failure does not change D [A];
-- shear ``Q = kappa G13 h gamma``.
+  ``D = f_b b_e E_b h^3 / (12 (1 - nu^2))`` with the per-segment multiplier ``b_e`` (column
+  S_BEND, 1 unless the ``laminate_delamination`` effect lowers it) and the bending factor
+  ``f_b = f_res + (1 - f_res)(1 - d_s)``: the intact stack's (1) until interlaminar shear
+  damage ``d_s = clamp((tau_max/tau_s - 1)/soften, 0, 1)`` takes it to the delaminated
+  sub-laminates' ``f_res``, irreversibly; ``tau = 3/2 Q/h`` is the peak of the parabolic
+  transverse shear stress of the laminate's own share [L: Timoshenko & Gere, Mechanics of
+  Materials; interlaminar shear strength of UHMWPE laminates: Attwood et al. IJSS 71 (2015)
+  141]; ply failure does not change D [A];
+- shear ``Q = kappa G13 h gamma``;
+- the struck tile (columns S_TILE_*, ``kernels.tile`` keeps its crack state): over the tile's
+  equal-area radius an isotropic Mindlin plate on the same nodes, about its own mid-plane (the
+  soft adhesive transmits no composite action [A]), of load-bearing thickness ``h_t``:
+  ``N += E' h_t (eps_s + nu_t eps_t)`` (and hoop alike), ``M += D_t (kappa_s + nu_t kappa_t)``,
+  ``Q += kappa G_t h_t gamma``, ``E' = E_t/(1 - nu_t^2)``, ``D_t = E' h_t^3/12``; where radial
+  cracks have passed, no hoop tension, no hoop moment and no Poisson coupling [A]. A segment the
+  tile's edge, the cone's base or the radial front crosses takes each part by the fraction of
+  its length it covers (so the fronts move smoothly, not a segment at a time).
 
 Nodal forces follow from the virtual work per radian
 ``dU = A0 (N_s deps_s + N_t deps_t + M_s dkappa_s + M_t dkappa_t + Q dgamma)``, ``A0 = R_mid0 L0``,
@@ -70,7 +83,13 @@ P_FAIL_STRAIN = 9  # tensile ply-failure elastic fibre strain e_f (1)
 P_FAIL_SOFTEN = 10  # strain band of progressive failure, as a fraction of e_f (1)
 P_HOOP_TENSION_ONLY = 11  # 1.0: hoop tension-only (wrinkling); 0.0: hoop also in compression
 P_SLIP_HARDENING = 12  # linear hardening modulus H of the draw-in slip (Pa per unit slip)
-N_PLATE_PARAMS = 13
+P_BEND_RESIDUAL = 13  # bending factor of the fully delaminated stack, f_res (1)
+P_DELAM_STRENGTH = 14  # interlaminar shear strength tau_s (Pa); 1e30: no delamination
+P_DELAM_SOFTEN = 15  # stress band of progressive delamination, as a fraction of tau_s (1)
+P_TILE_E = 16  # struck tile's Young's modulus (Pa); 0: no tile layer
+P_TILE_NU = 17  # struck tile's Poisson ratio (1)
+P_TILE_G = 18  # struck tile's shear modulus (Pa)
+N_PLATE_PARAMS = 19
 
 # --- per-segment state ``seg_state`` (float64, shape (n-1, N_SEG_STATE)) ------------------------
 S_L0 = 0  # reference segment length (m), constant
@@ -92,7 +111,15 @@ S_Q = 15  # transverse shear resultant (N/m)
 S_EMAX = 16  # largest elastic fibre strain reached (1), history of ply failure
 S_DMG = 17  # ply-failure damage d in [0, 1], irreversible: the failure map
 S_BEND = 18  # per-segment bending-stiffness multiplier b_e (1), 1 unless delamination
-N_SEG_STATE = 19
+S_TAU_MAX = 19  # largest interlaminar shear stress reached (Pa), history of delamination
+S_DELAM = 20  # interlaminar shear damage d_s in [0, 1], irreversible
+S_TILE_H = 21  # the tile's ligament thickness under the comminuted cone (m), only falls
+S_TILE_HOOP = 22  # fraction of the segment whose tile hoop is intact (radial cracks), only falls
+S_TILE_H0 = 23  # the tile's intact thickness (m), constant; 0 off the tile
+S_ROT_MU = 24  # rotary inertia per unit area, laminate and tile (kg), constant
+S_TILE_COVER = 25  # fraction of the segment's length on the struck tile, constant
+S_TILE_CONE = 26  # fraction of the segment's length inside the cone, only grows
+N_SEG_STATE = 27
 
 # --- per-segment output ``seg_out`` (float64, shape (n-1, N_SEG_OUT)) --------------------------
 O_EPS_S = 0  # meridional strain (1)
@@ -107,7 +134,9 @@ O_M_T = 8  # hoop moment (N m/m)
 O_Q = 9  # shear resultant (N/m)
 O_DMG = 10  # ply-failure damage (1)
 O_EPS_DOT_S = 11  # meridional strain rate at n+1/2 from v (1/s)
-N_SEG_OUT = 12
+O_DELAM = 12  # interlaminar shear damage (1)
+O_TILE_H = 13  # load-bearing tile thickness (m)
+N_SEG_OUT = 14
 
 
 @numba.njit(cache=True, nogil=True)
@@ -169,12 +198,17 @@ def plate_forces(r0, X, psi, v, vpsi, seg_state, params, dt, f, m_psi, ledger, s
     nu = params[P_NU_BEND]
     d_plate = params[P_BEND_FACTOR] * params[P_E_BEND] * h * h * h / (12.0 * (1.0 - nu * nu))
     kgh = params[P_KAPPA] * params[P_G13] * h
+    f_res = params[P_BEND_RESIDUAL]
+    tau_s = params[P_DELAM_STRENGTH]
+    delam_soften = params[P_DELAM_SOFTEN]
+    tile_nu = params[P_TILE_NU]
+    tile_e = params[P_TILE_E] / (1.0 - tile_nu * tile_nu)  # plane-stress modulus
+    tile_kg = params[P_KAPPA] * params[P_TILE_G]
     sig_slip = params[P_SLIP_STRESS]
     h_slip = params[P_SLIP_HARDENING] * h
     e_f = params[P_FAIL_STRAIN]
     soften = params[P_FAIL_SOFTEN]
     compress_hoop = params[P_HOOP_TENSION_ONLY] < 0.5
-    rot_mass = rho * h * h * h / 12.0
     w_int = 0.0
     w_slip = 0.0
     omega2_max = 0.0
@@ -221,14 +255,50 @@ def plate_forces(r0, X, psi, v, vpsi, seg_state, params, dt, f, m_psi, ledger, s
                 if n_t > 0.0:
                     n_t *= scale
 
+        n_lam_s = n_s
+        n_lam_t = n_t
         cphi0 = math.cos(phi0)
         kap_s = (psi[j] - psi[i]) / l0
         kap_t = cphi0 * 0.5 * (psi[i] + psi[j]) / rm0
-        d_e = d_plate * s[S_BEND]
+        gam = beta - 0.5 * (psi[i] + psi[j])
+        # interlaminar shear damage from the peak shear stress 3/2 Q/h of the laminate's own
+        # share; the bending factor falls from the intact stack's to the delaminated one's
+        tau = 1.5 * kgh * abs(gam) / h
+        if tau > s[S_TAU_MAX]:
+            s[S_TAU_MAX] = tau
+            d_s = min(max((tau / tau_s - 1.0) / delam_soften, 0.0), 1.0)
+            if d_s > s[S_DELAM]:
+                s[S_DELAM] = d_s
+        f_b = f_res + (1.0 - f_res) * (1.0 - s[S_DELAM])
+        d_e = d_plate * f_b * s[S_BEND]
         m_s = d_e * (kap_s + nu * kap_t)
         m_t = d_e * (kap_t + nu * kap_s)
-        gam = beta - 0.5 * (psi[i] + psi[j])
         q = kgh * gam
+        # the struck tile: an isotropic Mindlin plate on the same nodes (its own mid-plane,
+        # no composite action through the soft adhesive); radial cracks cut its hoop
+        # tension and hoop moment, the cone's comminution its thickness
+        e_ht = 0.0
+        kg_ht = 0.0
+        h_t = 0.0
+        cover = s[S_TILE_COVER]
+        if cover > 0.0:
+            # the segment's tile: its intact part (thickness h0) and its part inside the cone
+            # (the ligament), each by the fraction of the segment it covers
+            h0 = s[S_TILE_H0]
+            h_l = s[S_TILE_H]
+            in_cone = min(s[S_TILE_CONE], cover)
+            w0 = cover - in_cone
+            h_t = w0 * h0 + in_cone * h_l
+            e_ht = tile_e * h_t
+            kg_ht = tile_kg * h_t
+            d_t = tile_e * (w0 * h0 * h0 * h0 + in_cone * h_l * h_l * h_l) / 12.0
+            hoop = s[S_TILE_HOOP]
+            n_s += e_ht * (eps_s + hoop * tile_nu * eps_t)
+            n_t += e_ht * (hoop * (eps_t + tile_nu * eps_s) + (1.0 - hoop) * min(eps_t, 0.0))
+            m_s += d_t * (kap_s + hoop * tile_nu * kap_t)
+            m_t += d_t * hoop * (kap_t + tile_nu * kap_s)
+            q += kg_ht * gam
+            d_e += d_t
 
         # energy: trapezoidal stress work, slip dissipation at the flow resultant
         dw = a0 * (
@@ -238,7 +308,7 @@ def plate_forces(r0, X, psi, v, vpsi, seg_state, params, dt, f, m_psi, ledger, s
             + 0.5 * (s[S_M_T] + m_t) * (kap_t - s[S_KAP_T])
             + 0.5 * (s[S_Q] + q) * (gam - s[S_GAM])
         )
-        dslip = a0 * (n_s * (slip_s - s[S_SLIP_S]) + n_t * (slip_t - s[S_SLIP_T]))
+        dslip = a0 * (n_lam_s * (slip_s - s[S_SLIP_S]) + n_lam_t * (slip_t - s[S_SLIP_T]))
         w_int += dw - dslip
         w_slip += dslip
 
@@ -286,11 +356,14 @@ def plate_forces(r0, X, psi, v, vpsi, seg_state, params, dt, f, m_psi, ledger, s
         o[O_Q] = q
         o[O_DMG] = s[S_DMG]
         o[O_EPS_DOT_S] = (n_r * (v[j, 0] - v[i, 0]) + n_w * (v[j, 1] - v[i, 1])) / l0
+        o[O_DELAM] = s[S_DELAM]
+        o[O_TILE_H] = h_t
 
         # stable step: element eigenvalue bound with row-sum lumped mass shares
         a_i = l0 * (2.0 * r0[i] + r0[j]) / 6.0
         a_j = l0 * (r0[i] + 2.0 * r0[j]) / 6.0
         mu = s[S_MU]
+        rot_mass = s[S_ROT_MU] if s[S_ROT_MU] > 0.0 else rho * h * h * h / 12.0
         im_i = 1.0 / (mu * a_i)
         im_j = 1.0 / (mu * a_j)
         # the axis node has u_r = 0 and psi = 0 (symmetry): no radial or rotary mode there
@@ -302,9 +375,11 @@ def plate_forces(r0, X, psi, v, vpsi, seg_state, params, dt, f, m_psi, ledger, s
         t_w = n_r
         along = n_r * n_r * (im_ir + im_jr) + n_w * n_w * (im_i + im_j)
         across = t_r * t_r * (im_ir + im_jr) + t_w * t_w * (im_i + im_j)
-        om_mer = a0 * e_h / (l0 * l0) * along
-        om_hoop = a0 * e_h / (4.0 * rm0 * rm0) * (im_ir + im_jr)
-        om_shear = a0 * kgh * (across / (length * length) + 0.25 * (ip_i + ip_j))
+        e_hs = e_h + e_ht
+        kgh_s = kgh + kg_ht
+        om_mer = a0 * e_hs / (l0 * l0) * along
+        om_hoop = a0 * e_hs / (4.0 * rm0 * rm0) * (im_ir + im_jr)
+        om_shear = a0 * kgh_s * (across / (length * length) + 0.25 * (ip_i + ip_j))
         om_geo = rm0 * max(n_s, 0.0) / length * across
         # bending: K = A0 B^T C B on (psi_i, psi_j), B rows (-1/L0, 1/L0), (c/2rm0, c/2rm0)
         b2 = cphi0 * 0.5 / rm0

@@ -10,12 +10,13 @@ velocity. Optional mass-proportional damping ``alpha`` (dynamic relaxation, veri
 only): ``v_{n+1/2} = ((1 - alpha dt/2) v_{n-1/2} + dt f/m) / (1 + alpha dt/2)``; its work is
 not booked.
 
-Step: ``TSSFAC * min(dt_laminate, dt_body, dt_limit)`` from the last force evaluation, each
-subsystem's own stable step kept in the clock (CL_DT_LAMINATE, CL_DT_BODY) and the contact's
-and source springs' bound in CL_DT_LIMIT. The subsystems' updates are separate kernels
-(``drift_laminate``, ``drift_body``) that take their own dt, so a stiff subsystem can be
-subcycled with its coupling forces held over the sub-steps [L: Belytschko, Yen & Mullen,
-CMAME 17/18 (1979) 259, mixed explicit time integration] without setting everyone's step.
+Step: ``TSSFAC * min(dt_body, SUBSTEP_RATIO_MAX dt_laminate, dt_limit)`` from the last force
+evaluation (without a body, the laminate's), each subsystem's own stable step kept in the clock
+(CL_DT_LAMINATE, CL_DT_BODY) and the contact's and source springs' bound in CL_DT_LIMIT. The
+laminate (with the struck tile, stiff) and the rod are sub-stepped inside the loop's step,
+``ceil(dt / (TSSFAC dt_laminate))`` sub-steps with the contact's and the sources' forces on the
+laminate held over them [L: Belytschko, Yen & Mullen, CMAME 17/18 (1979) 259, mixed explicit
+time integration], so the tile does not set the body's step.
 
 Energy: kinetic energy at whole steps ``1/2 m v_{n-1/2} . v_{n+1/2}`` (the leapfrog's
 conserved kinetic energy for linear systems); ``energy.at_step`` is the ledger at step n
@@ -26,7 +27,11 @@ t_on <= t < t_off; kind 1 = a nodal force on the body, 2 = on the laminate, 3 = 
 (stiffness ``amplitude``, dashpot ``damping``) holding a laminate degree of freedom to its
 initial position (an elastic edge restraint), 4 = the same on a body node, 5 and 6 = a nodal
 force on the body or laminate ramped linearly from t_on over ``ramp`` seconds (a step for
-ramp 0). Their work is EXTERNAL (trapezoid rule). They are data: no recompilation.
+ramp 0), 7 = a strap on a laminate degree of freedom: a preloaded, tension-only spring pulling
+it along +``component`` (toward the body) with ``max(0, F0 - k (x - x0))``, ``amplitude`` the
+preload F0 and ``damping`` the stiffness k (a plate carrier, ``solver.carrier``). Their work is
+EXTERNAL (trapezoid rule for the ramps, the step's end velocity for the springs). They are
+data: no recompilation.
 """
 
 from __future__ import annotations
@@ -52,6 +57,7 @@ from .penetration import (
     target_mass_within,
 )
 from .plate import plate_forces
+from .tile import tile_crack_state
 from .tissue import tissue_forces
 
 # clock (float64 array)
@@ -65,7 +71,15 @@ CL_DT_MIN = 6  # smallest step taken (s)
 CL_DT_LIMIT = 7  # bound on the raw step from outside the kernels: contact and source springs
 CL_DT_LAMINATE = 8  # the laminate's own raw stable step at the last evaluation (s)
 CL_DT_BODY = 9  # the body's (s)
-N_CLOCK = 10
+CL_DT_SUB = 10  # the laminate's last sub-step (s)
+CL_SUBSTEPS = 11  # laminate sub-steps taken
+N_CLOCK = 12
+
+# the loop's step is at most this many laminate sub-steps, and one while the rod erodes: the
+# coupling's forces are held over the loop's step, and the energy error of that hold grows with
+# the ratio while the rod drives the laminate (the filling block at mesh_scale 2: 1.46 % of the
+# bullet's energy at 9 sub-steps during erosion, 0.39 % at a step of 1 us) [A]
+SUBSTEP_RATIO_MAX = 4.0
 
 # return codes
 RUN_CHUNK_DONE = 0
@@ -173,6 +187,11 @@ def apply_sources(sources, t, dt, laminate, body, ledger):
             )
             body.force[i, c] += force
             ledger[EXTERNAL] += force * body.velocity[i, c] * dt
+        elif kind == 7:
+            stretch = laminate.position[i, c] - laminate.initial_position[i, c]
+            force = max(0.0, amp - damp * stretch)
+            laminate.force[i, c] += force
+            ledger[EXTERNAL] += force * laminate.velocity[i, c] * dt
         elif kind == 5 or kind == 6:
             ramp = rows[k, SRC_RAMP]
             f_now = amp * _ramp(t, rows[k, SRC_T_ON], ramp)
@@ -207,26 +226,41 @@ def _projectile_on_laminate(dt, t, projectile, laminate, ledger):
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def laminate_forces(dt, t, clock, projectile, laminate, ledger):
+    """The laminate's own forces at its current configuration (time t, after a step dt): its
+    held coupling forces, the shell's internal forces with the struck tile's crack state at t,
+    and the rod's step of dt with the conoid's load. Returns the laminate's raw stable step."""
+    laminate.force[:, :] = laminate.held_force
+    laminate.moment[:] = 0.0
+    if projectile.active:
+        tile_crack_state(laminate.segment_state, projectile.params, t)
+    dt_laminate = plate_forces(
+        laminate.reference_radius, laminate.position, laminate.rotation, laminate.velocity,
+        laminate.rotation_rate, laminate.segment_state, laminate.params, dt, laminate.force,
+        laminate.moment, ledger, laminate.segment_output,
+    )  # fmt: skip
+    clock[CL_DT_LAMINATE] = dt_laminate
+    _projectile_on_laminate(dt, t, projectile, laminate, ledger)
+    return dt_laminate
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def evaluate_forces(dt, t, clock, projectile, laminate, contact, body, sources, energy):
-    """Forces at the current configuration (states updated to it); returns the raw stable step.
+    """Forces at the current configuration (states updated to it); returns the raw step.
 
     ``dt`` is the step just taken (0 for the initial evaluation: no state change, no work
-    booked) and ``t`` the time reached. The laminate's and the body's own stable steps go to
-    the clock; the return value is the smallest of them and ``clock[CL_DT_LIMIT]``.
+    booked) and ``t`` the time reached; the laminate's last sub-step (``clock[CL_DT_SUB]``)
+    is what its rod and shell advanced by. The contact's and the sources' forces on the
+    laminate are its held forces (``held_force``), kept over its sub-steps. The laminate's and
+    the body's own stable steps go to the clock; the return value is the step of the whole
+    loop: the body's (when there is one, at most ``SUBSTEP_RATIO_MAX`` laminate steps) or else
+    the laminate's, and ``clock[CL_DT_LIMIT]``.
     """
     ledger = energy.slots
+    dt_lam_step = clock[CL_DT_SUB] if dt > 0.0 else 0.0
     dt_raw = 1.0e30
     if laminate.active:
         laminate.force[:, :] = 0.0
-        laminate.moment[:] = 0.0
-        dt_laminate = plate_forces(
-            laminate.reference_radius, laminate.position, laminate.rotation, laminate.velocity,
-            laminate.rotation_rate, laminate.segment_state, laminate.params, dt, laminate.force,
-            laminate.moment, ledger, laminate.segment_output,
-        )  # fmt: skip
-        clock[CL_DT_LAMINATE] = dt_laminate
-        dt_raw = dt_laminate
-        _projectile_on_laminate(dt, t, projectile, laminate, ledger)
     if body.active:
         body.force[:, :] = 0.0
         dt_body = tissue_forces(
@@ -236,7 +270,7 @@ def evaluate_forces(dt, t, clock, projectile, laminate, contact, body, sources, 
             body.status,
         )  # fmt: skip
         clock[CL_DT_BODY] = dt_body
-        dt_raw = min(dt_raw, dt_body)
+        dt_raw = dt_body
         if laminate.active:
             contact_forces(
                 laminate.position, laminate.velocity, laminate.force, laminate.half_thickness,
@@ -245,6 +279,16 @@ def evaluate_forces(dt, t, clock, projectile, laminate, contact, body, sources, 
                 contact.potential,
             )  # fmt: skip
     apply_sources(sources, t, dt, laminate, body, ledger)
+    if laminate.active:
+        laminate.held_force[:, :] = laminate.force
+        dt_laminate = laminate_forces(dt_lam_step, t, clock, projectile, laminate, ledger)
+        if body.active:
+            ratio = SUBSTEP_RATIO_MAX
+            if projectile.active and projectile.state[PS_PHASE] != PH_RIDING:
+                ratio = 1.0  # the eroding rod's load changes within the laminate's own step
+            dt_raw = min(dt_raw, ratio * dt_laminate)
+        else:
+            dt_raw = dt_laminate
     return min(dt_raw, clock[CL_DT_LIMIT])
 
 
@@ -356,6 +400,31 @@ def _finite_state(dt_raw, projectile, laminate):
     return not (projectile.active and not math.isfinite(projectile.state[PS_V]))
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def laminate_substeps(dt, t, clock, projectile, laminate, ledger):
+    """The laminate's sub-steps over the loop's step dt from t: velocities and positions to
+    t + dt, with its forces re-evaluated between sub-steps (its held coupling forces kept).
+
+    ``m = ceil(dt / (TSSFAC dt_laminate))`` sub-steps of ``dt/m`` [L: Belytschko, Yen & Mullen
+    1979]; with one sub-step this is the plain leapfrog. Returns (kinetic energy at t, the rod's
+    work on the laminate over the step); the last sub-step goes to ``clock[CL_DT_SUB]``.
+    """
+    limit = clock[CL_TSSFAC] * clock[CL_DT_LAMINATE]
+    m = 1
+    if laminate.active and limit < dt:
+        m = int(math.ceil(dt / limit - 1e-9))
+    h = dt / m
+    hv = 0.5 * (clock[CL_DT_SUB] + h)  # the first step starts from rest at half a step
+    kinetic, w_rod = drift_laminate(laminate, h, hv, 0.0)
+    for k in range(1, m):
+        laminate_forces(h, t + k * h, clock, projectile, laminate, ledger)
+        _, w = drift_laminate(laminate, h, h, 0.0)
+        w_rod += w
+    clock[CL_DT_SUB] = h
+    clock[CL_SUBSTEPS] += m
+    return kinetic, w_rod
+
+
 @numba.njit(cache=True, nogil=True)
 def advance(
     n_steps, clock, projectile, laminate, contact, body, sources, energy, recorder, sampler
@@ -374,7 +443,8 @@ def advance(
         if t + dt > clock[CL_T_END]:
             dt = clock[CL_T_END] - t
         dtv = 0.5 * (clock[CL_DT] + dt)  # the first step starts from rest at half a step
-        kinetic, w_rod = drift_laminate(laminate, dt, dtv, 0.0)
+        work_before = projectile.state[PS_WORK]
+        kinetic, w_rod = laminate_substeps(dt, t, clock, projectile, laminate, ledger)
         kinetic = drift_body(body, dt, dtv, kinetic)
         # ERODED is the rod's kinetic energy lost minus the work it actually did on the
         # laminate, as the laminate received it (the kernel's own estimate is replaced: its
@@ -386,7 +456,6 @@ def advance(
         for k in range(ledger.shape[0]):
             energy.at_step[k] = ledger[k]
         t_new = t + dt
-        work_before = projectile.state[PS_WORK]
         dt_raw = evaluate_forces(
             dt, t_new, clock, projectile, laminate, contact, body, sources, energy
         )

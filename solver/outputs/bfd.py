@@ -44,11 +44,39 @@ def peak_and_time(t_us: np.ndarray, y_m: np.ndarray | None) -> tuple[float | Non
     return finite_or_none(1e3 * y[i]), finite_or_none(t_us[i])
 
 
+BULGE_ONSET_M = 1.0e-3  # the back face's deflection on the axis that marks the bulge's onset
+
+
+def first_crossing_us(t_us: np.ndarray, y_m: np.ndarray | None, level_m: float) -> float | None:
+    """The first time (us) a history reaches ``level_m``, linearly interpolated between samples;
+    None if it never does or the history is not finite."""
+    if y_m is None:
+        return None
+    y = np.asarray(y_m, dtype=float)
+    if y.size == 0 or not np.all(np.isfinite(y)):
+        return None
+    above = np.nonzero(y >= level_m)[0]
+    if above.size == 0:
+        return None
+    k = int(above[0])
+    if k == 0:
+        return finite_or_none(t_us[0])
+    w = (level_m - y[k - 1]) / (y[k] - y[k - 1])
+    return finite_or_none(t_us[k - 1] + w * (t_us[k] - t_us[k - 1]))
+
+
 def bfd_summary(t_us: np.ndarray, channels: dict[str, np.ndarray], *, site_preset: str) -> dict:
-    """RESULT.md ``/bfd``: ``peak_mm``, ``time_to_peak_us``, ``indentation_mm`` (filling block
-    only, with ``indentation_time_us``) and the NIJ 44 mm figure as labelled ``context``."""
-    peak_mm, t_peak_us = peak_and_time(t_us, channels.get(BFD_CHANNEL))
-    out: dict[str, Any] = {"peak_mm": peak_mm, "time_to_peak_us": t_peak_us}
+    """RESULT.md ``/bfd``: ``peak_mm``, ``time_to_peak_us``, ``bulge_onset_us`` (the first time
+    the back face's deflection on the axis reaches 1 mm: the end of stage II in the paper's
+    load path, PHYSICS.md 1), ``indentation_mm`` (filling block only, with
+    ``indentation_time_us``) and the NIJ 44 mm figure as labelled ``context``."""
+    bfd = channels.get(BFD_CHANNEL)
+    peak_mm, t_peak_us = peak_and_time(t_us, bfd)
+    out: dict[str, Any] = {
+        "peak_mm": peak_mm,
+        "time_to_peak_us": t_peak_us,
+        "bulge_onset_us": first_crossing_us(t_us, bfd, BULGE_ONSET_M),
+    }
     if site_preset == FILLING_BLOCK_SETUP:
         ind_mm, t_ind_us = peak_and_time(t_us, channels.get(FILLING_SURFACE_CHANNEL))
         out["indentation_mm"] = ind_mm

@@ -104,8 +104,11 @@ def test_trauma_pad_moves_the_laminate_and_softens_contact():
 
 def test_edge_support_adds_kind_3_springs_on_the_edge_node():
     model = built()
+    carrier = model.source.copy()  # the baseline's straps (kind 7) come first
+    assert set(carrier[:, tl.SRC_KIND]) == {7.0}
     catalog()["edge_support"].apply(model, {"stiffness_mn_m2": 100.0, "damping_ratio": 0.1})
-    rows = model.source
+    assert np.array_equal(model.source[: len(carrier)], carrier)
+    rows = model.source[len(carrier) :]
     assert rows.shape == (2, tl.N_SRC)
     assert set(rows[:, tl.SRC_KIND]) == {3.0}
     i = model.plate.n_nodes - 1

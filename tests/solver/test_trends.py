@@ -20,10 +20,12 @@ THICK_BACKING = [
 
 
 def _peaks(result):
+    """Peaks of the histories; VClocal,max as the result reads it (the contract reading, the
+    risk's input: RESULT.md ``/vc_local``), not the raw axis pair's diagnostic channel."""
     c = result.histories[0].channels
     return {
         "bfd": c["bfd"].max(),
-        "vc": c["vc_local"].max(),
+        "vc": result.summary["vc_local"]["vc_max_m_s"],
         "lung_max": c["right_lung.pressure"].max(),
         "lung_min": c["right_lung.pressure"].min(),
     }

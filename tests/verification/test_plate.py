@@ -11,9 +11,11 @@ import numpy as np
 import pytest
 
 from solver.kernels import ledger as lg
+from solver.kernels import penetration as pen
 from solver.kernels import plate as pk
 from solver.kernels import timeloop as tl
-from solver.kernels.penetration import conoid_load
+from solver.kernels.penetration import conoid_load, projectile_params
+from solver.kernels.tile import tile_crack_state
 from solver.plate_mesh import (
     build_plate,
     disc_shares,
@@ -85,7 +87,8 @@ def _run_plate(
         reference_radius=r0, position=X, initial_position=X.copy(), rotation=psi,
         velocity=np.zeros((n, 2)), rotation_rate=np.zeros(n), mass=m, rotary_inertia=m_psi,
         fixed=fixed, prescribed_velocity=prescribed, segment_state=seg_state, params=params,
-        force=np.zeros((n, 2)), rod_force=np.zeros((n, 2)), moment=np.zeros(n),
+        force=np.zeros((n, 2)), rod_force=np.zeros((n, 2)), held_force=np.zeros((n, 2)),
+        moment=np.zeros(n),
         segment_output=np.zeros((n - 1, pk.N_SEG_OUT)), half_thickness=0.0,
         damping_alpha=float(damping), active=True,
     )  # fmt: skip
@@ -109,7 +112,8 @@ def _uhmwpe_params(**over):
     """The sic10_uhmwpe12 laminate with the preset values (solver/presets/materials/uhmwpe.json)."""
     kw = dict(
         h=0.012, rho=970.0, E1=35e9, E2=35e9, G12=0.5e9, nu12=0.0, G13=0.3e9,
-        kappa=5.0 / 6.0, slip_stress=40e6, fail_strain=0.03, bending_factor=0.05,
+        kappa=5.0 / 6.0, slip_stress=40e6, fail_strain=0.03, bending_residual=0.05,
+        delamination_strength=1e6,
     )  # fmt: skip
     kw.update(over)
     return plate_params(**kw)
@@ -231,7 +235,7 @@ def test_large_deflection_energy_bound_and_ledger():
 
 def test_stable_step_scales_with_dr():
     """Mindlin with reduced shear integration: halving dr halves the stable step (within 5 %)."""
-    params = _uhmwpe_params(bending_factor=1.0)
+    params = _uhmwpe_params(bending_residual=1.0, delamination_strength=1e30)
     steps = []
     for n_seg in (40, 80):
         mesh = build_plate(radius=0.143, n_segments=n_seg, params=params)
@@ -328,3 +332,121 @@ def test_ply_failure_is_irreversible():
     assert np.all(out[:, pk.O_DMG] == 1.0)
     assert np.all(out[:, pk.O_N_T] == 0.0)
     assert np.all(n_before > 0.0)
+
+
+def test_struck_tile_as_a_clamped_mindlin_plate():
+    """The tile layer alone (PHYSICS.md 5.9): a clamped SiC disc under uniform p matches
+    ``w0 = p a^4/(64 D) + p a^2/(4 kappa G h)`` within 2 %.
+
+    SiC E = 448 GPa, nu = 0.16, G = 193 GPa, kappa = 5/6, h = 10 mm, a = 28.2 mm (the 50 mm
+    tile's equal-area radius), p = 1 MPa (w0/h = 4e-5). The laminate layer under it is made
+    negligible (moduli 1 kPa), so the tile's terms of the kernel carry the load; the shear term
+    is a third of w0. Dynamic relaxation.
+    """
+    a, h, e, nu, g, kap, p = 0.0282, 0.01, 448e9, 0.16, 193e9, 5.0 / 6.0, 1e6
+    params = plate_params_from_moduli(
+        h=1e-3, rho=1.0, E_membrane=1e3, E_bending=1e3, nu_bending=0.0, G13=1e3, kappa=kap,
+        hoop_tension_only=False, tile_modulus=e, tile_poisson=nu, tile_shear_modulus=g,
+    )  # fmt: skip
+    mesh = build_plate(
+        radius=a, n_segments=40, params=params, ceramic_thickness=h, ceramic_density=3215.0,
+        tile_thickness=h, tile_radius=a,
+    )  # fmt: skip
+    assert np.all(mesh.seg_state[:, pk.S_TILE_H] == h)
+    assert np.all(mesh.seg_state[:, pk.S_TILE_COVER] == 1.0)
+    d = e * h**3 / (12.0 * (1.0 - nu * nu))
+    w_bend = p * a**4 / (64.0 * d)
+    w_shear = p * a**2 / (4.0 * kap * g * h)
+    X = mesh.X0.copy()
+    psi = np.zeros(mesh.n_nodes)
+    led = np.zeros(lg.N_SLOTS)
+    force = p * math.pi * a * a
+    _run_plate(
+        mesh.r0, X, psi, mesh.mass, mesh.mass_psi, mesh.seg_state, params,
+        np.array([0.0, 1.0]), np.array([force, force]), a, 4e-4, 0.9, 4e5, True, -1.0,
+        led, np.zeros(1),
+    )  # fmt: skip
+    assert w_shear / (w_bend + w_shear) > 0.25
+    assert X[0, 1] == pytest.approx(w_bend + w_shear, rel=0.02)
+
+
+def test_tile_cracks_follow_the_crack_fronts():
+    """Radial cracks reach r = a_p + c t, the cone's depth is c t cos(theta) with base radius
+    a_p + depth tan(theta): each segment's intact-hoop fraction and in-cone fraction are the
+    parts of its length beyond and inside those fronts, the ligament is h0 (1 - depth/h_c)
+    and zero once the cone is through; the tile covers its equal-area radius, in proportion on
+    the segment its edge crosses. Irreversible: an earlier time changes nothing back."""
+    h_c, c, theta, tile_r = 0.01, 3000.0, 65.0, 0.0282
+    proj = projectile_params(
+        mass=0.0104, diameter=7.92e-3, rod_density=7850.0, flow_stress=1.5e9,
+        target_density=3215.0, target_resistance=6e9, ceramic_thickness=h_c,
+        conoid_half_angle_deg=theta, crack_speed=c,
+    )  # fmt: skip
+    params = _uhmwpe_params(tile_modulus=448e9, tile_poisson=0.16, tile_shear_modulus=193e9)
+    mesh = build_plate(
+        radius=0.143, n_segments=143, params=params, ceramic_thickness=h_c,
+        ceramic_density=3215.0, tile_thickness=h_c, tile_radius=tile_r,
+    )  # fmt: skip
+    seg = mesh.seg_state
+    r_in, r_out = mesh.r0[:-1], mesh.r0[1:]
+
+    def covered(front):
+        return np.clip((front - r_in) / (r_out - r_in), 0.0, 1.0)
+
+    assert np.allclose(seg[:, pk.S_TILE_COVER], covered(tile_r))
+    assert 0.0 < seg[28, pk.S_TILE_COVER] < 1.0  # the edge at 28.2 mm crosses segment 28
+    a_p = proj[pen.PQ_RADIUS]
+    on_tile = seg[:, pk.S_TILE_COVER] > 0.0
+    t = 2e-6
+    tile_crack_state(seg, proj, t)
+    depth = c * t * math.cos(math.radians(theta))
+    cone = a_p + depth * math.tan(math.radians(theta))
+    assert np.allclose(seg[on_tile, pk.S_TILE_HOOP], 1.0 - covered(a_p + c * t)[on_tile])
+    assert np.allclose(seg[on_tile, pk.S_TILE_CONE], covered(cone)[on_tile])
+    assert np.allclose(seg[on_tile, pk.S_TILE_H], h_c * (1.0 - depth / h_c))
+    before = seg.copy()
+    tile_crack_state(seg, proj, 0.0)  # irreversible
+    assert np.array_equal(seg, before)
+    t_through = h_c / (c * math.cos(math.radians(theta)))
+    tile_crack_state(seg, proj, 1.01 * t_through)
+    assert np.all(seg[on_tile, pk.S_TILE_H] == 0.0)
+    cone_base = a_p + h_c * math.tan(math.radians(theta))
+    assert np.allclose(seg[on_tile, pk.S_TILE_CONE], covered(cone_base)[on_tile])
+    assert np.all(seg[~on_tile, pk.S_TILE_H0] == 0.0)
+
+
+def test_delamination_lowers_the_bending_stiffness_irreversibly():
+    """Interlaminar damage ``d = clamp((tau/tau_s - 1)/soften, 0, 1)`` from the peak shear
+    stress ``tau = 3/2 kappa G13 |gamma|``: below the strength the bending moment is the intact
+    stack's, past ``tau_s (1 + soften)`` it is ``f_res`` of it, and it stays so when the shear
+    is gone."""
+    tau_s, f_res, soften = 1e6, 0.05, 0.5
+    params = _uhmwpe_params(delamination_strength=tau_s, bending_residual=f_res)
+    params[pk.P_DELAM_SOFTEN] = soften
+    mesh = build_plate(radius=0.1, n_segments=10, params=params)
+    n = mesh.n_nodes
+    kgh = params[pk.P_KAPPA] * params[pk.P_G13] * params[pk.P_H]
+
+    def moment(psi_rate, w_tilt):
+        X = mesh.X0.copy()
+        X[:, 1] = w_tilt * mesh.r0  # a chord rotation: shear strain beta - psi
+        psi = psi_rate * mesh.r0
+        out = np.zeros((n - 1, pk.N_SEG_OUT))
+        pk.plate_forces(
+            mesh.r0, X, psi, np.zeros((n, 2)), np.zeros(n), mesh.seg_state, params, 1e-7,
+            np.zeros((n, 2)), np.zeros(n), np.zeros(lg.N_SLOTS), out,
+        )  # fmt: skip
+        return mesh.seg_state[:, pk.S_M_S].copy(), out
+
+    tau_of = lambda gam: 1.5 * kgh * gam / params[pk.P_H]  # noqa: E731
+    gam_low = 0.5 * tau_s * params[pk.P_H] / (1.5 * kgh)
+    assert tau_of(gam_low) == pytest.approx(0.5 * tau_s)
+    m_intact, out = moment(0.01, 0.0)
+    m_low, out = moment(0.01, math.tan(gam_low))
+    assert np.all(out[:, pk.O_DELAM] == 0.0)
+    assert m_low[1:] == pytest.approx(m_intact[1:], rel=1e-6)
+    gam_high = 2.0 * tau_s * params[pk.P_H] / (1.5 * kgh)
+    moment(0.0, math.tan(gam_high))
+    assert np.all(mesh.seg_state[:, pk.S_DELAM] == 1.0)
+    m_after, out = moment(0.01, 0.0)
+    assert m_after[1:] == pytest.approx(f_res * m_intact[1:], rel=1e-6)
