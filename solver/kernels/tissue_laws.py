@@ -143,16 +143,26 @@ def material_update(mt, m, e, d_rr, d_zz, d_tt, d_rz, wdt, dt, jac, stress, hist
     d_* are the deformation-rate components (tensor shear d_rz), ``wdt = W_rz dt`` the spin
     increment, ``jac = V/V0``. Writes ``stress[e, 0:4]`` (Cauchy rr, zz, tt, rz, no q).
     """
-    model = int(mt[m, C_MODEL])
     tr3 = (d_rr + d_zz + d_tt) / 3.0
-    e_rr = d_rr - tr3
-    e_zz = d_zz - tr3
-    e_tt = d_tt - tr3
+    return material_update_pre(
+        mt, m, e, d_rr - tr3, d_zz - tr3, d_tt - tr3, d_rz, wdt, dt, jac, 1.0 / jac,
+        mt[m, C_K] / jac, stress, hist,
+    )  # fmt: skip
+
+
+@_jit_inline
+def material_update_pre(
+    mt, m, e, e_rr, e_zz, e_tt, d_rz, wdt, dt, jac, inv_jac, k_over_jac, stress, hist
+):
+    """``material_update`` from quantities the tissue kernel computes for a block of elements
+    at once (vectorised): the deviatoric rate ``e_* = d_* - tr(D)/3``, ``inv_jac = 1/J`` and
+    ``k_over_jac = K/J`` (K the row's C_K). Same arithmetic, bit for bit."""
+    model = int(mt[m, C_MODEL])
     eta = mt[m, C_ETA]
     if model == ELASTIC:
         stiff = 1.0 + mt[m, C_STIFFENING]
         g = mt[m, C_G] * stiff
-        p = mt[m, C_K] * (1.0 / jac - 1.0)
+        p = mt[m, C_K] * (inv_jac - 1.0)
         s_rr, s_zz, s_tt, s_rz = _rotate_add(
             hist, e, H_SEL, wdt, 2.0 * g * dt, e_rr, e_zz, e_tt, d_rz
         )
@@ -190,10 +200,10 @@ def material_update(mt, m, e, d_rr, d_zz, d_tt, d_rz, wdt, dt, jac, stress, hist
             s_tt += h_tt
             s_rz += h_rz
             g_inst += g2
-        k_t = mt[m, C_K] / jac
+        k_t = k_over_jac
     elif model == BONE or model == CARTILAGE:
         p, k_t, g_inst, s_rr, s_zz, s_tt, s_rz = _j2_damage(
-            mt, m, e, e_rr, e_zz, e_tt, d_rz, wdt, dt, jac, hist
+            mt, m, e, e_rr, e_zz, e_tt, d_rz, wdt, dt, inv_jac, k_over_jac, hist
         )
         eta = 0.0
     elif model == LUNG or model == HEART:
@@ -238,7 +248,7 @@ def material_update(mt, m, e, d_rr, d_zz, d_tt, d_rz, wdt, dt, jac, stress, hist
 
 
 @_jit_inline
-def _j2_damage(mt, m, e, e_rr, e_zz, e_tt, d_rz, wdt, dt, jac, hist):
+def _j2_damage(mt, m, e, e_rr, e_zz, e_tt, d_rz, wdt, dt, inv_jac, k_over_jac, hist):
     """J2 radial return with linear hardening, Cowper-Symonds and Lemaitre damage.
 
     Trial effective deviator ``s* = s_n + 2 G D' dt``; yield ``sy = (sy0 + H eps_p) R(eps_dot)``,
@@ -248,12 +258,13 @@ def _j2_damage(mt, m, e, e_rr, e_zz, e_tt, d_rz, wdt, dt, jac, hist):
     ``dD = (Y/S)^s d eps_p``, ``Y = q^2 R_nu / (2E)``, ``R_nu = 2/3 (1+nu) + 3 (1-2nu)(sH/q)^2``
     (q, sH of the effective stress). Cauchy stress ``s = (1-D) s_eff``; pressure is reduced by
     (1-D) in tension only (cracks close in compression) [A]. At D >= D_c the element has failed:
-    no deviatoric stress and no tension. Returns ``(p, K_t, G_inst, s_rr, s_zz, s_tt, s_rz)``.
+    no deviatoric stress and no tension. ``inv_jac = 1/J``, ``k_over_jac = K/J``. Returns
+    ``(p, K_t, G_inst, s_rr, s_zz, s_tt, s_rz)``.
     """
     k = mt[m, C_K]
     g = mt[m, C_G]
-    p_eff = k * (1.0 / jac - 1.0)
-    k_t = k / jac
+    p_eff = k * (inv_jac - 1.0)
+    k_t = k_over_jac
     dmg = hist[e, H_DAMAGE]
     dcrit = mt[m, C_DAMAGE_CRITICAL]
     if dmg >= dcrit:
