@@ -65,7 +65,7 @@ STATUS_NONFINITE = 2
 # the energy sums. Every quantity is computed by the same expression as in a single element
 # loop, and forces and energies are added in element order, so the results are those of the
 # single loop, bit for bit.
-BLOCK = 64
+BLOCK = 32
 # how an element's stress law is evaluated (per material row)
 KIND_ELASTIC = 0.0  # ELASTIC without rate or Prony terms: in the vectorised loop
 KIND_LUNG = 1.0  # LUNG: in the vectorised loop
