@@ -5,8 +5,9 @@ Schemathesis generates from its schema, valid ones and invalid ones, authenticat
 key, on SQLite and without workers (submitted jobs stay queued): once with the ids it
 generates, mostly of resources that do not exist, and once with the ids of resources that do.
 Whatever is sent, no answer is a 5xx, every 4xx is ``application/problem+json`` with the
-problem's members, and every answer is one the document lists (status, media type, schema). The operations are read from the document of an app built at collection
-(its database is never opened), so that a new route is fuzzed without an edit here.
+problem's members, and every answer is one the document lists (status, media type, schema).
+The operations are read from the document of an app built at collection (its database is
+never opened), so that a new route is fuzzed without an edit here.
 """
 
 from __future__ import annotations

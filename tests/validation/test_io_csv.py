@@ -309,7 +309,8 @@ def test_each_case_reads_or_fails_as_written(data, want, how, block_values, tmp_
 
 def test_time_that_does_not_increase():
     text = FAILS["time does not increase"][0]
-    with pytest.raises(MeasurementError, match=r"time 2e-06 s does not increase \(previous 2e-06 s\)"):
+    message = r"time 2e-06 s does not increase \(previous 2e-06 s\)"
+    with pytest.raises(MeasurementError, match=message):
         read_measurement_csv(text.encode(), name="m.csv")
 
 
