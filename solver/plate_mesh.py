@@ -8,10 +8,11 @@ Assumptions [A], documented where they act:
   in full contact with the chest, so the 400 mm curvature only enters through the
   ``curvature_mismatch`` effect's gap profile; a curved reference ``W0 = R - sqrt(R^2 - r^2)``,
   edges toward the body, is available for that effect or for free-standing tests);
-- the ceramic strike face adds translational mass only, over its own equal-area radius: tiles
-  are joined by soft adhesive and the impact tile comminutes, so the joints carry no bending and
-  the ceramic adds neither bending stiffness nor rotary inertia; the comminuted conoid moves with
-  the backing as part of this lumped mass (Florence 1969);
+- the ceramic strike face adds translational mass over its own equal-area radius; tiles are
+  joined by soft adhesive, so the joints carry no bending: only the struck tile, over its own
+  equal-area radius, is also a plate layer (stiffness and rotary inertia, ``kernels.plate`` and
+  ``kernels.tile``) until its cracks pass; the comminuted conoid moves with the backing as part
+  of the lumped mass (Florence 1969);
 - lumped masses are the row sums of the consistent axisymmetric mass of linear segments,
   ``m_i = mu L0 (2 r_i + r_j)/6`` per segment share (the kernel's stable-step bound uses the
   same shares).
