@@ -28,6 +28,7 @@ class Measurement(Base):
     source_filename: Mapped[str | None] = mapped_column(sa.String(255), default=None)
     sha256: Mapped[str] = mapped_column(sa.String(64))
     n_channels: Mapped[int]
+    n_scalars: Mapped[int] = mapped_column(default=0, server_default=sa.text("0"))
     mapping: Mapped[dict[str, Any] | None] = mapped_column(sa.JSON, default=None)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
@@ -53,3 +54,29 @@ class MeasurementChannel(Base):
     time_data: Mapped[bytes] = mapped_column(sa.LargeBinary)
     values_data: Mapped[bytes] = mapped_column(sa.LargeBinary)
     repeats_data: Mapped[bytes] = mapped_column(sa.LargeBinary)
+
+
+class MeasurementScalar(Base):
+    """One scalar result: a result pointer, a channel statistic or an onset order (``kind``),
+    its value in ``unit`` (None for an order), its standard deviation ``sigma`` in ``unit``, the
+    set-up it belongs to, and for an order its events as a JSON list."""
+
+    __tablename__ = "measurement_scalars"
+    __table_args__ = (sa.UniqueConstraint("measurement_id", "name"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    measurement_id: Mapped[str] = mapped_column(
+        sa.ForeignKey("measurements.id", ondelete="CASCADE")
+    )
+    position: Mapped[int]
+    name: Mapped[str] = mapped_column(sa.String(80))
+    kind: Mapped[str] = mapped_column(sa.String(16))
+    setup: Mapped[str] = mapped_column(sa.String(32))
+    pointer: Mapped[str | None] = mapped_column(sa.String(255), default=None)
+    channel: Mapped[str | None] = mapped_column(sa.String(80), default=None)
+    statistic: Mapped[str | None] = mapped_column(sa.String(16), default=None)
+    value: Mapped[float | None] = mapped_column(default=None)
+    unit: Mapped[str] = mapped_column(sa.String(16))
+    sigma: Mapped[float]
+    events: Mapped[list[Any] | None] = mapped_column(sa.JSON, default=None)
+    source: Mapped[str] = mapped_column(sa.String(255), default="")
