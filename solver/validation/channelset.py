@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -111,11 +112,13 @@ def make_channel(
 
 @dataclass
 class ChannelSet:
-    """The channels of one measurement by our channel name (RESULT.md), and their source."""
+    """The channels of one measurement by our channel name (RESULT.md), and their source;
+    ``scalars``: its scalar results (``scalars.Scalar``), beside or instead of channels."""
 
     channels: dict[str, Channel] = field(default_factory=dict)
     source: str = ""
     format: str = ""
+    scalars: list[Any] = field(default_factory=list)
 
     def __getitem__(self, name: str) -> Channel:
         return self.channels[name]
@@ -138,4 +141,5 @@ class ChannelSet:
             "source": self.source,
             "format": self.format,
             "channels": [c.to_json() for c in self.channels.values()],
+            "scalars": [s.to_json() for s in self.scalars],
         }
