@@ -1,0 +1,332 @@
+"""``Client``: the API over ``httpx.Client``, with retries and typed answers."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, TypeVar
+
+import httpx
+
+from . import calls
+from .base import (
+    DEFAULT_TIMEOUT_S,
+    DEFAULT_URL,
+    PollSchedule,
+    Progress,
+    client_headers,
+    make_policy,
+    request_kwargs,
+)
+from .calls import Call, FileLike, HistoriesAs, SpecLike
+from .errors import WaitTimeout, connection_failed, error_for
+from .models import Comparison, Job, JobPage, Measurement, ResultSummary, Revision, Study
+from .retry import RetryPolicy
+
+T = TypeVar("T")
+
+
+class Client:
+    """The babt API (docs/contracts/API.md) from Python.
+
+    ``Client(base_url, api_key)``; or pass ``http`` (an ``httpx.Client``, e.g. one with a
+    ``MockTransport``, or FastAPI's ``TestClient``) to send through it. Use as a context manager
+    or call ``close()``. Every create sends an ``Idempotency-Key`` (a fresh one unless given),
+    so the retries on 429, 503 and lost connections never make a resource twice. Non-2xx
+    answers raise ``BabtError`` subclasses carrying the problem+json.
+    """
+
+    def __init__(
+        self,
+        base_url: str = DEFAULT_URL,
+        api_key: str | None = None,
+        *,
+        timeout_s: float = DEFAULT_TIMEOUT_S,
+        retries: int | RetryPolicy | None = None,
+        poll: PollSchedule | None = None,
+        http: httpx.Client | None = None,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        self.policy = make_policy(retries)
+        self.poll = poll or PollSchedule()
+        self._sleep = sleep
+        self._own_http = http is None
+        self._http = http or httpx.Client(base_url=base_url, timeout=timeout_s)
+        self._headers = client_headers(api_key)
+
+    def close(self) -> None:
+        if self._own_http:
+            self._http.close()
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # sending
+
+    def _send(self, call: Call[T]) -> T:
+        response = self._response(call)
+        if not response.is_success:
+            raise error_for(response)
+        return call.parse(response)
+
+    def _response(self, call: Call[Any]) -> httpx.Response:
+        kwargs = request_kwargs(call)
+        kwargs["headers"] = {**self._headers, **call.headers}
+        attempt = 0
+        while True:
+            try:
+                response: httpx.Response | None = self._http.request(
+                    call.method, call.path, **kwargs
+                )
+            except httpx.TransportError as exc:
+                if not self.policy.should_retry(attempt, None):
+                    raise connection_failed(exc, call.method, call.path) from exc
+                response = None
+            if response is not None and not self.policy.should_retry(attempt, response):
+                return response
+            self._sleep(self.policy.delay_s(attempt, response))
+            attempt += 1
+
+    def _wait(
+        self,
+        fetch: Callable[[], T],
+        done: Callable[[T], bool],
+        *,
+        what: str,
+        progress: Progress | None,
+        timeout_s: float | None,
+    ) -> T:
+        deadline = None if timeout_s is None else time.monotonic() + timeout_s
+        interval = self.poll.first_s
+        while True:
+            state = fetch()
+            if progress is not None:
+                progress(state)
+            if done(state):
+                return state
+            if deadline is not None and time.monotonic() + interval > deadline:
+                raise WaitTimeout(what, float(timeout_s or 0.0), state)
+            self._sleep(interval)
+            interval = self.poll.next(interval)
+
+    # jobs
+
+    def submit(
+        self, spec: SpecLike, *, name: str | None = None, idempotency_key: str | None = None
+    ) -> Job:
+        """Queue a simulation of ``spec`` (a mapping, ``JobSpec`` or JSON file path)."""
+        return self._send(calls.submit(spec, name=name, idempotency_key=idempotency_key))
+
+    def job(self, job: Any) -> Job:
+        return self._send(calls.job(job))
+
+    def jobs(
+        self,
+        *,
+        status: str | None = None,
+        name: str | None = None,
+        limit: int | None = None,
+        cursor: str | None = None,
+    ) -> JobPage:
+        return self._send(calls.jobs(status=status, name=name, limit=limit, cursor=cursor))
+
+    def cancel(self, job: Any) -> Job:
+        return self._send(calls.cancel(job))
+
+    def wait(
+        self, job: Any, *, progress: Progress | None = None, timeout: float | None = None
+    ) -> Job:
+        """Poll until the job has ended (succeeded, failed or cancelled) and return it;
+        ``progress(job)`` sees every poll; ``WaitTimeout`` after ``timeout`` seconds."""
+        return self._wait(
+            lambda: self.job(job),
+            lambda j: j.done,
+            what=f"job {calls.resource_id(job)}",
+            progress=progress,
+            timeout_s=timeout,
+        )
+
+    def result(self, job: Any) -> ResultSummary:
+        """The summary of RESULT.md; ``Conflict`` (409) while the job has not succeeded."""
+        return self._send(calls.result(job))
+
+    def result_csv(self, job: Any) -> str:
+        return self._send(calls.result_csv(job))
+
+    def histories(
+        self,
+        job: Any,
+        channels: Sequence[str] | str | None = None,
+        *,
+        as_: HistoriesAs = "pandas",
+        shot: int = 1,
+    ) -> Any:
+        """Time histories of ``shot`` (SI): a pandas DataFrame indexed by ``time_s``, or with
+        ``as_="numpy"`` a dict of arrays (``time_s`` and each channel)."""
+        return self._send(calls.histories(job, channels=channels, shot=shot, as_=as_))
+
+    def effects(self) -> list[dict[str, Any]]:
+        return self._send(calls.effects())
+
+    # measurements
+
+    def upload_measurement(
+        self,
+        file: FileLike,
+        *,
+        filename: str | None = None,
+        mapping: Mapping[str, str] | None = None,
+        name: str | None = None,
+        format: str | None = None,
+        idempotency_key: str | None = None,
+    ) -> Measurement:
+        """Upload a measurement file (CSV, ISO-MME zip, LS-DYNA nodout/elout/binout)."""
+        return self._send(
+            calls.upload_measurement(
+                file,
+                filename=filename,
+                mapping=mapping,
+                name=name,
+                format=format,
+                idempotency_key=idempotency_key,
+            )
+        )
+
+    def measurement_from_channels(
+        self,
+        channels: Sequence[Mapping[str, Any]],
+        *,
+        name: str | None = None,
+        idempotency_key: str | None = None,
+    ) -> Measurement:
+        return self._send(
+            calls.measurement_from_channels(channels, name=name, idempotency_key=idempotency_key)
+        )
+
+    def measurement(self, measurement: Any) -> Measurement:
+        return self._send(calls.measurement(measurement))
+
+    def delete_measurement(self, measurement: Any) -> None:
+        self._send(calls.delete("measurements", measurement))
+
+    # comparisons
+
+    def create_comparison(
+        self,
+        measurement: Any,
+        *,
+        spec: SpecLike | None = None,
+        job: Any = None,
+        channels: Sequence[str] | None = None,
+        windows: Any = None,
+        shot: int | None = None,
+        diagnose: bool | None = None,
+        candidates: Sequence[str] | None = None,
+        idempotency_key: str | None = None,
+    ) -> Comparison:
+        """Queue a comparison of a model (``spec`` or a succeeded ``job``) with a measurement."""
+        return self._send(
+            calls.create_comparison(
+                measurement,
+                spec=spec,
+                job=job,
+                channels=channels,
+                windows=windows,
+                shot=shot,
+                diagnose=diagnose,
+                candidates=candidates,
+                idempotency_key=idempotency_key,
+            )
+        )
+
+    def comparison(self, comparison: Any) -> Comparison:
+        return self._send(calls.comparison(comparison))
+
+    def wait_comparison(
+        self, comparison: Any, *, progress: Progress | None = None, timeout: float | None = None
+    ) -> Comparison:
+        return self._wait(
+            lambda: self.comparison(comparison),
+            lambda c: c.done,
+            what=f"comparison {calls.resource_id(comparison)}",
+            progress=progress,
+            timeout_s=timeout,
+        )
+
+    def comparison_plot(self, comparison: Any, *, channel: str | None = None) -> bytes:
+        return self._send(calls.comparison_plot(comparison, channel=channel))
+
+    def delete_comparison(self, comparison: Any) -> None:
+        self._send(calls.delete("comparisons", comparison))
+
+    # studies
+
+    def create_study(
+        self,
+        measurement: Any,
+        spec: SpecLike,
+        *,
+        name: str | None = None,
+        channels: Sequence[str] | None = None,
+        windows: Any = None,
+        shot: int | None = None,
+        idempotency_key: str | None = None,
+    ) -> Study:
+        """A study of a measurement; revision 0 (``spec``) is queued to run and be scored."""
+        return self._send(
+            calls.create_study(
+                measurement,
+                spec,
+                name=name,
+                channels=channels,
+                windows=windows,
+                shot=shot,
+                idempotency_key=idempotency_key,
+            )
+        )
+
+    def study(self, study: Any) -> Study:
+        return self._send(calls.study(study))
+
+    def add_revision(
+        self,
+        study: Any,
+        *,
+        effects: Sequence[Mapping[str, Any]] = (),
+        spec_patch: Mapping[str, Any] | None = None,
+        note: str | None = None,
+        idempotency_key: str | None = None,
+    ) -> Revision:
+        return self._send(
+            calls.add_revision(
+                study,
+                effects=effects,
+                spec_patch=spec_patch,
+                note=note,
+                idempotency_key=idempotency_key,
+            )
+        )
+
+    def revision(self, study: Any, n: int) -> Revision:
+        return self._send(calls.revision(study, n))
+
+    def wait_study(
+        self, study: Any, *, progress: Progress | None = None, timeout: float | None = None
+    ) -> Study:
+        """Poll until every revision of the study has ended."""
+        return self._wait(
+            lambda: self.study(study),
+            lambda s: s.done,
+            what=f"study {calls.resource_id(study)}",
+            progress=progress,
+            timeout_s=timeout,
+        )
+
+    def error_history_png(self, study: Any) -> bytes:
+        return self._send(calls.error_history_png(study))
+
+    def delete_study(self, study: Any) -> None:
+        self._send(calls.delete("studies", study))
