@@ -1,11 +1,11 @@
 """Effect declarations: the catalog's names, parameters and ranges as pure data.
 
 The spec validates effect uses against ``declared()``: the built-in declarations (one module
-per group: ``contact``, ``laminate``, ``tissue``, ``measurement``) and the effects other
-packages register through the ``babt.effects`` entry point group. Each entry point names an
-``Effect`` object (or a callable returning one or a list of them); its ``version`` goes into
-result provenance. Nothing here imports the model: the implementations live in
-``solver.effects``, whose ``catalog()`` pairs these declarations with them.
+per group: ``contact``, ``laminate``, ``tissue``, ``measurement``, ``reference_model``) and
+the effects other packages register through the ``babt.effects`` entry point group. Each
+entry point names an ``Effect`` object (or a callable returning one or a list of them); its
+``version`` goes into result provenance. Nothing here imports the model: the implementations
+live in ``solver.effects``, whose ``catalog()`` pairs these declarations with them.
 """
 
 from __future__ import annotations
@@ -17,9 +17,12 @@ from .base import ENTRY_POINT_GROUP, Effect, EffectParam
 from .contact import EFFECTS as _CONTACT
 from .laminate import EFFECTS as _LAMINATE
 from .measurement import EFFECTS as _MEASUREMENT
+from .reference_model import EFFECTS as _REFERENCE_MODEL
 from .tissue import EFFECTS as _TISSUE
 
-BUILTIN_DECLARATIONS: tuple[Effect, ...] = _CONTACT + _LAMINATE + _TISSUE + _MEASUREMENT
+BUILTIN_DECLARATIONS: tuple[Effect, ...] = (
+    _CONTACT + _LAMINATE + _TISSUE + _MEASUREMENT + _REFERENCE_MODEL
+)
 
 
 @cache

@@ -4,7 +4,8 @@ An ``Effect`` with ``apply`` and ``transform`` left ``None`` is a declaration: a
 needs to validate a use of it (name, parameter names and ranges). The built-in
 implementations (``solver.effects``) attach ``apply`` (a physical effect: edits the built
 ``ShotModel`` before the time loop) or ``transform`` (a measurement-chain effect: changes the
-recorded channels after the run) to these declarations.
+recorded channels after the run) to these declarations. A reference-model effect (another
+model's numerics, such as a tetrahedral mesh's locking) edits the model as a physical one does.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ class Effect:
     params: tuple[EffectParam, ...] = field(default_factory=tuple)
     channels: tuple[str, ...] = field(default_factory=tuple)
     version: str = "builtin"
-    kind: str = "physical"  # or "measurement"
+    kind: str = "physical"  # or "measurement", or "reference_model" (another model's numerics)
     source: str = ""
     equations: str = ""
     apply: Callable[[Any, dict[str, float]], None] | None = None

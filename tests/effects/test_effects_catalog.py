@@ -25,6 +25,10 @@ REQUIRED = (
     "sensor_interface",
     "accelerometer_mount",
     "compaction",
+    "volumetric_locking",
+    "fluid_viscosity",
+    "reference_lung",
+    "foam_heart",
 )
 BUILTIN = [name for name in REQUIRED]
 SINGLE_SHOT = [name for name in REQUIRED if name != "compaction"]  # compaction: prior hits
@@ -34,7 +38,7 @@ def claimed(effect, channel: str) -> bool:
     return any(fnmatch(channel, pattern) for pattern in effect.channels)
 
 
-def test_catalog_holds_the_eleven_builtin_effects():
+def test_catalog_holds_the_fifteen_builtin_effects():
     assert set(REQUIRED) <= set(catalog())
 
 
@@ -42,8 +46,8 @@ def test_catalog_holds_the_eleven_builtin_effects():
 def test_effect_is_documented_and_bounded(name):
     e = catalog()[name]
     assert e.summary and e.mechanism and e.equations and e.source and e.channels
-    assert e.kind in ("physical", "measurement")
-    if e.kind == "physical":
+    assert e.kind in ("physical", "measurement", "reference_model")
+    if e.kind in ("physical", "reference_model"):
         assert e.apply is not None and e.transform is None
     else:
         assert e.transform is not None and e.apply is None
