@@ -13,7 +13,7 @@ from contextlib import asynccontextmanager
 from fastapi import APIRouter, Depends, FastAPI
 from prometheus_client import CollectorRegistry
 
-from . import health, landing, openapi_docs, problems
+from . import health, landing, openapi_docs, problems, ui
 from .comparisons import routes as comparisons_routes
 from .db import Database
 from .effects import routes as effects_routes
@@ -23,12 +23,15 @@ from .measurements import routes as measurements_routes
 from .metrics import DatabaseCollector, ResponseCounter, http_responses
 from .settings import Settings, get_settings
 from .studies import routes as studies_routes
+from .sweeps import routes as sweeps_routes
 
 ROUTERS: list[APIRouter] = [health.router, jobs_routes.router]
 ROUTERS += [measurements_routes.router, comparisons_routes.router]
 ROUTERS += [studies_routes.router, effects_routes.router]
+ROUTERS += [sweeps_routes.router]
 BODY_LIMITS: dict[str, int] = {"/v1/measurements": measurements_routes.UPLOAD_BODY_LIMIT}
 """Per path-prefix request body limits in bytes; every other route gets ``max_body_bytes``."""
+BODY_LIMITS[ui.UPLOAD_PATH] = measurements_routes.UPLOAD_BODY_LIMIT  # the pages' upload
 JSON_EXEMPT: list[APIRouter] = [measurements_routes.router]
 """Routers whose POST reads its own media types (every other body is JSON, or a 415)."""
 
@@ -72,6 +75,7 @@ def create_app(settings: Settings | None = None, db: Database | None = None) -> 
         app.include_router(router, dependencies=None if router in JSON_EXEMPT else json_only)
     openapi_docs.install(app)
     landing.install(app)
+    ui.install(app)
     return app
 
 

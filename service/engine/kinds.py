@@ -45,7 +45,11 @@ __all__ = [
     "register",
 ]
 
-BUILTIN_KIND_MODULES = ("service.engine.simulation", "service.comparisons.kind")
+BUILTIN_KIND_MODULES = (
+    "service.engine.simulation",
+    "service.comparisons.kind",
+    "service.sweeps.kind",
+)
 
 
 @dataclass

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -9,6 +10,7 @@ import numpy as np
 from ..result import Histories
 from . import risk as _risk
 from . import stages as _stages
+from .armor import armor_outputs
 from .attenuation import attenuation_summary
 from .bfd import bfd_summary
 from .fits import fit_channels
@@ -27,6 +29,8 @@ def summarize(
     stage_windows_us: dict[str, tuple[float, float]] | None = None,
     risk_curve: str = DEFAULT_RISK_CURVE,
     vc_samples: CompressionSamples | None = None,
+    armor_layers: Sequence[Mapping[str, Any]] | None = None,
+    velocity_m_s: float | None = None,
 ) -> dict[str, Any]:
     """The JSON-ready ``bfd``, ``attenuation``, ``vc_local``, ``peaks``, ``stages`` and ``fits``
     parts of RESULT.md, computed from ``histories`` (SI, our clock: t = 0 at first contact).
@@ -35,7 +39,9 @@ def summarize(
     ``d0_mm`` the muscle layer's initial thickness for VClocal, ``vc_filter_cfc`` the CFC class
     its compression is filtered with first (None: unfiltered); ``stage_windows_us`` replaces
     default stage windows by name; ``vc_samples`` the solver's D_local samples (the VClocal
-    reading, ``vc_local.CompressionSamples``). ``attenuation`` and ``vc_local`` are None
+    reading, ``vc_local.CompressionSamples``); ``armor_layers`` (each ``material`` and
+    ``thickness_mm``, strike face first) with the shot's ``velocity_m_s`` add ``armor`` (areal
+    density) and ``envelope`` (``armor.armor_outputs``). ``attenuation`` and ``vc_local`` are None
     without a body. Every number is finite or None. Raises ValueError for an unknown risk
     curve or an invalid stage window.
     """
@@ -53,4 +59,6 @@ def summarize(
         "stages": _stages.stages_summary(windows),
         "fits": fit_channels(t_us, channels, windows),
     }
+    if armor_layers is not None and velocity_m_s is not None:
+        summary.update(armor_outputs(velocity_m_s, armor_layers))
     return json_clean(summary)
