@@ -1,4 +1,5 @@
-"""The ``babt`` command line: ``serve``, ``worker``, ``keys create|list|revoke|rotate|check``;
+"""The ``babt`` command line: ``serve``, ``worker``, ``keys create|list|revoke|rotate|check``,
+``submit`` (a spec to a running service, through ``service.client``);
 ``run``, ``compare``,
 ``effects`` and ``paper`` belong to the solver (``solver.cli``) and are handed over unchanged.
 
@@ -77,6 +78,10 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--file", required=True, help="a file holding the key (e.g. .babt_key)")
     check.add_argument("--tenant", default=None, help="and it must belong to this tenant")
 
+    from .client.command import add_parser as add_submit_parser
+
+    add_submit_parser(sub)
+
     for name in SOLVER_COMMANDS:
         sub.add_parser(name, help=f"solver command (babt {name} --help)", add_help=False)
     return parser
@@ -99,6 +104,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return serve(args.host, args.port, args.workers)
         if args.command == "worker":
             return work(args.concurrency)
+        if args.command == "submit":
+            from .client.command import submit_command
+
+            return submit_command(args)
         return keys_command(args)
     except _StartError as exc:
         print(f"babt {args.command}: {exc}", file=sys.stderr)

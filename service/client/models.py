@@ -127,7 +127,7 @@ class Energy(_Open):
 class MeshQuality(_Open):
     tangled_elements_max: int | None = None
     tangled_first_seen_us: float | None = None
-    checked: bool | None = None
+    checked: str | None = None
     valid: bool | None = None
 
 
