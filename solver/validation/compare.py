@@ -6,6 +6,9 @@ makes the two pass through identical filters); both curves go onto one uniform g
 common window; metrics are computed over the whole window and per stage and user window; a
 trigger offset is estimated and reported, not applied; the noise sigma is the file's or an
 estimate, reported with its source; failing windows are localised (``localize.py``).
+A measurement's scalar results (``scalars``) are compared with the run of their set-up:
+value, model value, residual and z per scalar, and a failure for each beyond
+``scalars.FAIL_Z`` standard deviations.
 Stage windows default to PHYSICS.md section 0 (half-open, us): I [0, 8), II [8, 31),
 III [31, 72), IV [72, t_end].
 """
@@ -25,6 +28,7 @@ from .channelset import Channel, ChannelSet
 from .errors import ComparisonError
 from .localize import localize
 from .metrics import curve_metrics
+from .scalars import SetupRun, compare_scalars
 
 STAGE_WINDOWS_US: dict[str, tuple[float, float | None]] = {
     "I": (0.0, 8.0),
@@ -55,7 +59,7 @@ def _check_channels(
     model: Histories, measurement: ChannelSet, channels: list[str] | None
 ) -> list[str]:
     names = list(channels) if channels is not None else measurement.names
-    if not names:
+    if not names and not measurement.scalars:
         raise ComparisonError("no channels to compare")
     not_measured = [n for n in names if n not in measurement]
     if not_measured:
@@ -155,11 +159,15 @@ def compare(
     channels: list[str] | None = None,
     windows_us: list | dict | None = None,
     stage_windows_us: dict | None = None,
+    runs: dict[str, SetupRun] | None = None,
 ) -> dict[str, Any]:
-    """Compare a model run with a measurement: ``{"metrics", "failures", ...}`` (API.md).
+    """Compare a model run with a measurement: ``{"metrics", "failures", "scalars", ...}``
+    (API.md).
 
     ``windows_us``: user windows, a list of ``[start, end]`` or a dict name -> ``[start, end]``
     (us, half-open); ``stage_windows_us`` replaces the default stage windows (end None: t_end).
+    ``runs``: the run of each set-up by name (its summary and histories), which the
+    measurement's scalars are compared with; needed when it has scalars.
     """
     names = _check_channels(model, measurement, channels)
     windows = _windows(stage_windows_us, windows_us)
@@ -197,9 +205,16 @@ def compare(
         entry["failures"] = len(fails)
         failures.extend(fails)
         metrics[name] = entry
+    scalars = None
+    if measurement.scalars:
+        if runs is None:
+            raise ComparisonError("the measurement has scalars: their set-ups' runs are needed")
+        scalars, scalar_failures = compare_scalars(measurement.scalars, runs)
+        failures.extend(scalar_failures)
     report = {
         "metrics": metrics,
         "failures": failures,
+        "scalars": scalars,
         "stage_windows_us": {k: [a, b] for k, a, b, kind in windows if kind == "stage"},
         "conventions": {
             "nrmse": NRMSE_NOTE,
@@ -208,6 +223,8 @@ def compare(
             "iso18571": "ISO/TS 18571: reference = test, comparison = model",
             "residual": "model - test",
             "trigger_offset": "estimated lag of the model behind the test; reported, not applied",
+            "scalars": "residual = model - value (an order: min(0, smallest margin - value)), "
+            "z = residual / sigma; a band is read as +-2 sigma",
         },
     }
     return json_clean(report)

@@ -16,11 +16,11 @@ import numpy as np
 
 from ...effects import catalog
 from ..compare import prepare_channel
-from .curves import fine_key, whitened_of
+from .curves import fine_key, whitened_of, whitened_scalars
 from .fit import off_u
 from .likelihood import SHIFT_INFLATION
 from .sequence import transformed
-from .state import BASELINE, BASELINE_FINE
+from .state import BASELINE, BASELINE_FINE, SCALARS
 
 
 def own_mesh_delta(state, name: str) -> dict[str, np.ndarray] | None:
@@ -80,19 +80,44 @@ def fine_gauss_newton_shift(state, name: str) -> np.ndarray | None:
     return SHIFT_INFLATION * (steps["fine"] - steps["coarse"])
 
 
+def _scalar_pair(state, name: str, own: bool) -> tuple[np.ndarray, np.ndarray] | None:
+    """The scalars' model values on the fit's mesh and at half the element size: at the
+    candidate's fitted point (``own``; a physical effect's solves only), else the baseline's."""
+    if own:
+        fit = state.fits.get(name)
+        key = fit.center_key if fit is not None else None
+        if key is None or fine_key(key) not in state.curves:
+            return None
+        return state.curves[key][SCALARS], state.curves[fine_key(key)][SCALARS]
+    if BASELINE_FINE not in state.curves:
+        return None
+    return state.curves[BASELINE][SCALARS], state.curves[BASELINE_FINE][SCALARS]
+
+
 def whitened_mesh_shift(state, name: str) -> tuple[np.ndarray | None, str]:
     """The mesh difference a candidate's fit is checked against, whitened and scaled by
     ``SHIFT_INFLATION``, and where it came from: the effect's own at its fitted point
-    (``own_mesh_delta``), else the baseline's; None without a mesh check."""
+    (``own_mesh_delta``), else the baseline's; None without a mesh check. A scalar's part is
+    the difference of its whitened residuals on the two meshes."""
     own = own_mesh_delta(state, name)
     if own is not None:
         deltas, source = own, "the effect's own mesh difference at its fitted point"
-    elif all(state._errors[c].delta is not None for c in state.channels):
+    elif BASELINE_FINE in state.curves and all(
+        state._errors[c].delta is not None for c in state.channels
+    ):
         deltas = {c: state._errors[c].delta for c in state.channels}
         source = "the baseline's mesh difference"
     else:
         return None, "none (no mesh check)"
-    w = np.concatenate(
-        [SHIFT_INFLATION * state._errors[c].whiten(deltas[c]) for c in state.channels]
-    )
-    return w, source
+    parts = [SHIFT_INFLATION * state._errors[c].whiten(deltas[c]) for c in state.channels]
+    if state.n_scalars:
+        pair = _scalar_pair(state, name, own is not None and name in state.fits)
+        if pair is None:
+            pair = _scalar_pair(state, name, False)
+        if pair is None:
+            return None, "none (no mesh check)"
+        coarse, fine = pair
+        parts.append(
+            SHIFT_INFLATION * (whitened_scalars(state, fine) - whitened_scalars(state, coarse))
+        )
+    return np.concatenate(parts), source

@@ -20,7 +20,11 @@
   ``UNEXPLAINED_CHI2``; its signature per channel: that ratio, residual RMS and mean, the
   dominant frequency of the residual the model at half the element size leaves (residual plus
   mesh difference) and the share of its energy near it, and the failing windows of
-  ``localize`` (against noise and mesh error together).
+  ``localize`` (against noise and mesh error together); and the scalars whose residual after
+  that model is beyond ``scalars.FAIL_Z`` total standard deviations.
+- ``scalars`` (of the baseline and of each fitted candidate): every scalar's value, model
+  value, residual and z over its total standard deviation (its own and the baseline's mesh
+  difference of it, ``sigma_total``), in the scalar's unit.
 """
 
 from __future__ import annotations
@@ -35,13 +39,42 @@ from ...result import Histories
 from ..compare import STAGE_WINDOWS_US, prepare_channel
 from ..localize import localize
 from ..metrics import nrmse_pct
+from ..scalars import FAIL_Z, scalar_entry
 from .curves import whitened_of
 from .fit import FitState, off_u, to_params, to_u, uncertainty
 from .likelihood import BIC_SIGNIFICANT, BIC_TIE, channel_error_model
 from .mesh_bias import fine_gauss_newton_shift, own_mesh_delta, whitened_mesh_shift
+from .state import SCALARS
 
 UNEXPLAINED_CHI2 = 2.0
 PIN_FRACTION = 0.01
+KIND_LABELS = {
+    "physical": "physical",
+    "measurement": "measurement-chain",
+    "reference_model": "reference-model (the reference's numerics, not physics)",
+}
+
+
+def scalar_report(state, curves) -> list[dict[str, Any]] | None:
+    """Every scalar against the model values in ``curves`` (module docstring)."""
+    if not state.n_scalars:
+        return None
+    values = np.asarray(curves[SCALARS], dtype=float)
+    out = []
+    for i, sc in enumerate(state._scalars):
+        v = float(values[i])
+        out.append(scalar_entry(sc, v if np.isfinite(v) else None,
+                                float(state._scalar_sigma[i])))  # fmt: skip
+    return out
+
+
+def _scalar_signature(state, curves) -> dict[str, Any]:
+    """The scalars still beyond ``FAIL_Z`` total standard deviations (or missing)."""
+    return {
+        e["name"]: e
+        for e in scalar_report(state, curves) or []
+        if e["z"] is None or abs(e["z"]) > FAIL_Z
+    }
 
 
 def _windows(state, curves_before, curves_after, t_us) -> list[dict[str, Any]]:
@@ -125,6 +158,8 @@ def _entry(state, name, params, curves, hist, u, jac, chi2, fitted, t_us, n_tota
         "fitted": fitted,
         "version": effect.version,
     }
+    if state.n_scalars:
+        item["scalars"] = scalar_report(state, curves)
     if fitted and jac is not None:
         w_mesh, mesh_source = whitened_mesh_shift(state, name)
         gn_shift = fine_gauss_newton_shift(state, name)
@@ -248,7 +283,7 @@ def build_report(state, measurement) -> dict[str, Any]:
     test = state._test
     t_us = {c: prepare_channel(state.full["baseline"], measurement[c]).grid.t_s * 1e6
             for c in state.channels}  # fmt: skip
-    n_total = int(sum(state._errors[c].n for c in state.channels))
+    n_total = state.n_whitened
     w_base = whitened_of(state, state.curves["baseline"])
     chi2_base = float(w_base @ w_base)
     ranking: list[dict[str, Any]] = []
@@ -351,7 +386,12 @@ def build_report(state, measurement) -> dict[str, Any]:
         chosen = state.curves["baseline"]
     own = own_mesh_delta(state, best["effect"]) if significant and best is not None else None
     signature = _signature(state, measurement, chosen, own)
-    unexplained = {"channels": sorted(signature), "signature": signature} if signature else None
+    scalar_sig = _scalar_signature(state, chosen)
+    unexplained = None
+    if signature or scalar_sig:
+        unexplained = {"channels": sorted(signature), "signature": signature}
+        if scalar_sig:
+            unexplained["scalars"] = scalar_sig
     verdict = _verdict(significant, best, tie, unexplained)
     baseline = {
         "chi2_per_sample": {
@@ -366,6 +406,7 @@ def build_report(state, measurement) -> dict[str, Any]:
             c: 100.0 * state._errors[c].sigma / float(np.ptp(test[c])) for c in state.channels
         },
         "mesh_error_rms": {c: state._errors[c].mesh_rms for c in state.channels},
+        "scalars": scalar_report(state, state.curves["baseline"]),
     }
     sequence = {"shots": state.shots} if state.shots is not None else {}  # shot<k>.<channel>
     return json_clean({
@@ -392,17 +433,28 @@ def _verdict(significant, best, tie, unexplained) -> str:
         text = "no candidate effect improves the fit beyond noise and the model's own mesh error"
         if unexplained:
             text += (
-                "; the residual on " + ", ".join(unexplained["channels"]) + " is beyond noise "
-                "and is not explained by any effect in the catalog"
+                "; the residual on " + ", ".join(_unexplained_names(unexplained)) + " is beyond "
+                "noise and is not explained by any effect in the catalog"
             )
         return text
     params = ", ".join(f"{k} = {v:.4g}" for k, v in best["params"].items())
     if tie:
         text = f"tie between {', '.join(tie)}: they explain the data equally well"
     else:
-        text = f"add {best['effect']} ({params}): delta BIC {best['delta_bic']:.1f}"
+        kind = KIND_LABELS.get(best.get("kind", ""), str(best.get("kind")))
+        text = f"add {best['effect']}, a {kind} effect ({params}): delta BIC "
+        text += f"{best['delta_bic']:.1f}"
     if not best["plausible"]:
         text += "; its fitted parameters are pinned at a bound of their range (implausible)"
     if unexplained:
-        text += "; a residual remains unexplained on " + ", ".join(unexplained["channels"])
+        text += "; a residual remains unexplained on " + ", ".join(
+            _unexplained_names(unexplained)
+        )
     return text
+
+
+def _unexplained_names(unexplained: dict[str, Any]) -> list[str]:
+    """The channels and the scalars (``scalar <name>``) a residual remains on."""
+    return list(unexplained["channels"]) + [
+        f"scalar {n}" for n in (unexplained.get("scalars") or {})
+    ]

@@ -79,8 +79,9 @@ def start_fits(state: DiagnosisState, measurement: ChannelSet) -> None:
     physical = [
         n
         for n in state.candidates
-        if known[n].kind == "physical" and state.screen[n]["reduction"] > 0.0
+        if known[n].kind != "measurement" and state.screen[n]["reduction"] > 0.0
     ]
+    # physical and reference-model effects both edit the model: both are solved and fitted
     physical.sort(key=lambda n: -state.screen[n]["reduction"])
     for name in physical[: LINE_CANDIDATES + state.max_fits - MAX_FITS]:
         effect = known[name]
@@ -282,7 +283,7 @@ def _leaders(state: DiagnosisState) -> list[str]:
     """The best fitted physical candidate and those within the tie margin of it (at most 2)."""
     known = catalog()
     assert state._errors is not None
-    n_total = sum(e.n for e in state._errors.values())
+    n_total = state.n_whitened
 
     def score(f: FitState) -> float:
         return f.chi2 + len(known[f.name].params) * np.log(n_total)
@@ -310,7 +311,7 @@ def request_mesh_checks(state: DiagnosisState) -> None:
 def _s2(state: DiagnosisState, fit: FitState) -> float:
     """The covariance scale ``fit.uncertainty`` will take for this fit."""
     assert state._errors is not None
-    n_total = sum(e.n for e in state._errors.values())
+    n_total = state.n_whitened
     return variance_scale(fit.chi2, n_total, len(catalog()[fit.name].params))
 
 

@@ -9,6 +9,12 @@ shot sequence every stored curve and history holds all shots' channels as ``shot
 point) is answered with ``SolveFailed``; its key and reason go into ``failed`` and the rounds
 treat the point as a bad one (a rejected trial, a point outside the region, no mesh check),
 except the baseline and its finer run, without which there is nothing to diagnose.
+
+A measurement with scalar results (``scalars``) may span several set-ups: ``spec`` is the
+set-up ``setup`` whose histories the channels are compared with, and ``setups`` holds the
+other set-ups' specs by name. A request then carries ``extra``: the same point (the same
+effects, the same mesh) of every other set-up, and its answer is a dict from set-up name to
+that set-up's answer. The scalars' model values are stored with the curves under ``SCALARS``.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from ..channelset import ChannelSet
 from .fit import FitState
 from .likelihood import ChannelErrorModel
 
+SCALARS = "@scalars"  # the curves' entry of the scalars' model values (SI)
 BASELINE = "baseline"
 BASELINE_FINE = "baseline@mesh/2"
 MAX_FITS = 3
@@ -42,6 +49,7 @@ class SolveFailed:
 class SolveRequest:
     key: str
     spec: JobSpec
+    extra: dict[str, JobSpec] = field(default_factory=dict)  # the other set-ups' specs
 
 
 @dataclass
@@ -53,6 +61,9 @@ class DiagnosisState:
     candidates: list[str]
     mesh_error: bool = True
     max_fits: int = MAX_FITS
+    setup: str = "thorax"
+    setups: dict[str, dict[str, Any]] = field(default_factory=dict)
+    n_scalars: int = 0
     stage: str = "screen"
     requests: list[SolveRequest] = field(default_factory=list)
     curves: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
@@ -67,6 +78,15 @@ class DiagnosisState:
     _errors: dict[str, ChannelErrorModel] | None = None
     _test: dict[str, np.ndarray] | None = None
     _measurement: ChannelSet | None = None
+    _scalars: list[Any] | None = None  # the measurement's scalars (``scalars.Scalar``)
+    _scalar_sigma: np.ndarray | None = None  # their total standard deviations (SI)
+    _scalar_delta: np.ndarray | None = None  # the baseline's mesh difference of each (SI)
+
+    @property
+    def n_whitened(self) -> int:
+        """The whitened samples of the likelihood: every channel's and one per scalar."""
+        assert self._errors is not None
+        return int(sum(e.n for e in self._errors.values())) + self.n_scalars
 
     @property
     def done(self) -> bool:
@@ -91,10 +111,12 @@ def effect_key(name: str, params: dict[str, float]) -> str:
     return f"{name}:{json.dumps(params, sort_keys=True)}"
 
 
-def _spec_for(state: DiagnosisState, key: str) -> JobSpec:
-    base = parse_spec(state.spec)
+def _spec_for(state: DiagnosisState, key: str, spec: dict[str, Any] | None = None) -> JobSpec:
+    """The spec of a solve's key, of the primary set-up or of ``spec`` (another set-up's)."""
+    spec = state.spec if spec is None else spec
+    base = parse_spec(spec)
     if key.endswith("@mesh/2"):
-        data = copy.deepcopy(state.spec)
+        data = copy.deepcopy(spec)
         solver = data.setdefault("solver", {})
         solver["mesh_scale"] = 0.5 * expand(base).solver.mesh_scale
         base = parse_spec(data)
@@ -110,7 +132,12 @@ def _request(state: DiagnosisState, key: str) -> None:
     if key in state.curves or key in state.failed:
         return
     if all(r.key != key for r in state.requests):
-        state.requests.append(SolveRequest(key, _spec_for(state, key)))
+        state.requests.append(_solve_request(state, key))
+
+
+def _solve_request(state: DiagnosisState, key: str) -> SolveRequest:
+    extra = {name: _spec_for(state, key, spec) for name, spec in state.setups.items()}
+    return SolveRequest(key, _spec_for(state, key), extra)
 
 
 def _arrays(d: dict[str, Any]) -> dict[str, Any]:
@@ -155,6 +182,9 @@ def state_to_json(state: DiagnosisState) -> dict[str, Any]:
         "candidates": state.candidates,
         "mesh_error": state.mesh_error,
         "max_fits": state.max_fits,
+        "setup": state.setup,
+        "setups": state.setups,
+        "n_scalars": state.n_scalars,
         "stage": state.stage,
         "requests": [r.key for r in state.requests],
         "curves": {k: {c: v.tolist() for c, v in d.items()} for k, d in state.curves.items()},
@@ -183,6 +213,9 @@ def state_from_json(d: dict[str, Any]) -> DiagnosisState:
         candidates=list(d["candidates"]),
         mesh_error=d["mesh_error"],
         max_fits=d["max_fits"],
+        setup=d.get("setup", "thorax"),
+        setups=dict(d.get("setups", {})),
+        n_scalars=int(d.get("n_scalars", 0)),
         stage=d["stage"],
         curves={k: _arrays(v) for k, v in d["curves"].items()},
         full={k: _histories(h) for k, h in d["full"].items()},
@@ -202,5 +235,5 @@ def state_from_json(d: dict[str, Any]) -> DiagnosisState:
             "curves": _arrays(m["curves"]),
             "hist": _histories(m["hist"]),
         }
-    state.requests = [SolveRequest(k, _spec_for(state, k)) for k in d["requests"]]
+    state.requests = [_solve_request(state, k) for k in d["requests"]]
     return state
