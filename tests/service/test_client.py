@@ -223,7 +223,8 @@ def test_result_is_typed(service: Service, solved: tuple[Job, list[Job]]) -> Non
     assert summary.energy is not None and summary.energy.model_extra is not None
     assert summary.energy.model_extra["kinetic_j"] == raw["energy"]["kinetic_j"]  # extra kept
     assert summary.at("/vc_local/risk/p_ais4_plus") == summary.vc_local.risk.p_ais4_plus
-    assert summary.at("/peaks/right_lung.pressure/max") == raw["peaks"]["right_lung.pressure"]["max"]
+    lung = raw["peaks"]["right_lung.pressure"]
+    assert summary.at("/peaks/right_lung.pressure/max") == lung["max"]
     assert summary.at("/bfd/no_such_field") is None
 
 

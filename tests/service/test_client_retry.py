@@ -68,9 +68,7 @@ def sync_client(script: Script, sleeps: list[float], **kw: Any) -> Client:
 
 
 def test_429_waits_retry_after_then_succeeds_with_the_same_idempotency_key() -> None:
-    limited = httpx.Response(
-        429, json=problem(429, "rate-limited"), headers={"Retry-After": "3"}
-    )
+    limited = httpx.Response(429, json=problem(429, "rate-limited"), headers={"Retry-After": "3"})
     script = Script(limited, limited, httpx.Response(202, json=JOB))
     sleeps: list[float] = []
     job = sync_client(script, sleeps).submit(SPEC)
