@@ -2,16 +2,19 @@
 
 The same rules as the measurement CSV (FORMATS.md): channel names of letters, digits, ``_`` and
 ``.``; units converted to SI and checked against the channel's dimension; time increasing;
-at most ``MAX_CHANNELS`` channels. Every error names its field, e.g. ``channels[1].time_s[7]``.
+at most ``MAX_CHANNELS`` channels. Every error names its field, e.g. ``channels[1].time_s[7]``
+or ``scalars[0].pointer``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from solver.validation import MeasurementError
 from solver.validation.channelset import MAX_CHANNELS, ChannelSet, make_channel
 from solver.validation.io.inputs import check_channel_name, expected_unit
 from solver.validation.io.units import dimension_matches, to_si
+from solver.validation.scalars import parse_scalars_json
 
 from ..problems import Problem
 from .schemas import MeasurementJsonIn
@@ -27,12 +30,21 @@ def _bad(field: str, message: str) -> Problem:
 
 
 def channel_set(body: MeasurementJsonIn) -> ChannelSet:
-    """The ChannelSet of a JSON upload (SI units); a broken channel raises a 422 Problem."""
-    if len(body.channels) > MAX_CHANNELS:
-        n = len(body.channels)
+    """The ChannelSet of a JSON upload (SI units) with its scalars; a broken channel or scalar
+    raises a 422 Problem naming its field."""
+    if body.channels is None and body.scalars is None:
+        raise _bad("channels", "give channels, scalars, or both")
+    channels = body.channels or []
+    if len(channels) > MAX_CHANNELS:
+        n = len(channels)
         raise _bad("channels", f"{n} channels; the limit is {MAX_CHANNELS} per measurement")
     out = ChannelSet(source=body.name or "<json>", format="json")
-    for k, ch in enumerate(body.channels):
+    if body.scalars is not None:
+        try:
+            out.scalars = parse_scalars_json(body.scalars, file="scalars")
+        except MeasurementError as exc:
+            raise _bad(exc.field or "scalars", exc.message) from None
+    for k, ch in enumerate(channels):
         where = f"channels[{k}]"
         try:
             check_channel_name(ch.name)

@@ -3,11 +3,13 @@
 The upload route reads the body itself (one route, two content types); parsing and storing
 run in the thread pool so that a large file never holds the event loop. An upload holds one of
 the process's upload slots (``BABT_MAX_CONCURRENT_UPLOADS``) from before its body is read until
-it is stored or refused.
+it is stored or refused. A multipart upload may carry a ``scalars`` part (a file or a text
+field: scalar results in the JSON or CSV form of FORMATS.md) beside or instead of ``file``.
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 from typing import Any
@@ -17,7 +19,7 @@ from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 from starlette.datastructures import UploadFile
 
-from solver.validation.channelset import MAX_UPLOAD_BYTES
+from solver.validation.channelset import MAX_UPLOAD_BYTES, ChannelSet
 
 from .. import idempotency
 from ..auth import CurrentTenant
@@ -33,6 +35,8 @@ router = APIRouter(prefix="/v1/measurements", tags=["measurements"])
 
 UPLOAD_BODY_LIMIT = MAX_UPLOAD_BYTES + (1 << 20)
 """Body limit of uploads: the 50 MiB file plus room for the multipart envelope and mapping."""
+MAX_SCALARS_PART_BYTES = 1 << 20
+"""A ``scalars`` part may be up to 1 MiB (256 scalars take far less)."""
 UPLOAD_RETRY_AFTER_S = 2
 """``Retry-After`` of an upload refused because this process reads its maximum already."""
 
@@ -61,9 +65,14 @@ _OPENAPI_BODY: dict[str, Any] = {
             "multipart/form-data": {
                 "schema": {
                     "type": "object",
-                    "required": ["file"],
                     "properties": {
                         "file": {"type": "string", "format": "binary"},
+                        "scalars": {
+                            "type": "string",
+                            "format": "binary",
+                            "description": "scalar results (FORMATS.md), JSON or CSV, beside "
+                            "or instead of 'file'",
+                        },
                         "mapping": {
                             "type": "string",
                             "description": "JSON object: the file's channel names or codes "
@@ -118,35 +127,65 @@ async def create_measurement(
     return stored
 
 
+async def _scalars_part(part: Any) -> tuple[bytes, str] | None:
+    """The ``scalars`` part's bytes and name (a file part or a text field), or None."""
+    if part is None:
+        return None
+    if isinstance(part, UploadFile):
+        data = await part.read(MAX_SCALARS_PART_BYTES + 1)
+        return data, (part.filename or "scalars").rsplit("/", 1)[-1]
+    text = check_text("scalars", part) or ""
+    return text.encode("utf-8"), "scalars"
+
+
 async def _from_multipart(request: Request, tenant_id: int, db: Any) -> MeasurementOut:
-    form = await request.form(max_files=1, max_fields=8)  # the file part spooled to disk
+    form = await request.form(max_files=2, max_fields=8)  # the file parts spooled to disk
     try:
         part = form.get("file")
-        if not isinstance(part, UploadFile):
+        scalars_part = await _scalars_part(form.get("scalars"))
+        if not isinstance(part, UploadFile) and scalars_part is None:
             raise Problem(
                 422,
-                "file: the multipart body has no file part named 'file'",
+                "file: the multipart body has no file part named 'file' (nor 'scalars')",
                 slug="validation-error",
                 errors=[{"field": "file", "message": "required"}],
             )
-        filename = (part.filename or "upload").rsplit("/", 1)[-1]
-        size = part.file.seek(0, io.SEEK_END)
-        if size > MAX_UPLOAD_BYTES:
-            raise service.too_large(size, filename)
+        file = part.file if isinstance(part, UploadFile) else None
+        if isinstance(part, UploadFile):
+            filename = (part.filename or "upload").rsplit("/", 1)[-1]
+            size = part.file.seek(0, io.SEEK_END)
+            if size > MAX_UPLOAD_BYTES:
+                raise service.too_large(size, filename)
+        else:
+            assert scalars_part is not None
+            filename = scalars_part[1]
         fields = {k: form.get(k) for k in ("mapping", "name", "format")}
         texts = {k: check_text(k, v if isinstance(v, str) else None) for k, v in fields.items()}
         mapping = service.parse_mapping(texts["mapping"])
         fmt = texts["format"] or None
-        file = part.file
 
         def parse_and_store() -> MeasurementOut:
-            _, sha256 = upload.size_and_sha256(file)
+            # the file's SHA-256; with a scalars part, that of both parts' digests
+            file_sha = upload.size_and_sha256(file)[1] if file is not None else ""
+            sha256 = file_sha
+            if scalars_part is not None:
+                both = f"{file_sha}:scalars:{hashlib.sha256(scalars_part[0]).hexdigest()}"
+                sha256 = hashlib.sha256(both.encode()).hexdigest()
             asked = {"file_sha256": sha256, "filename": filename, **texts}
             idem = _claim(request, tenant_id, asked)
             done = idempotency.replay(db, idem)
             if done is not None:
                 return _described(db, tenant_id, done)
-            channels = service.read_upload(file, filename=filename, mapping=mapping, format=fmt)
+            if file is not None:
+                channels = service.read_upload(
+                    file, filename=filename, mapping=mapping, format=fmt
+                )
+            else:
+                channels = ChannelSet(source=filename, format="scalars")
+            if scalars_part is not None:
+                channels.scalars = service.read_scalars_upload(
+                    scalars_part[0], filename=scalars_part[1]
+                )
             m_id = service.store(
                 db,
                 tenant_id=tenant_id,

@@ -30,8 +30,11 @@ class ChannelIn(_Strict):
 
 
 class MeasurementJsonIn(_Strict):
+    """Channels, scalar results (FORMATS.md "Scalar results"), or both."""
+
     name: Annotated[Text, Field(max_length=200)] | None = None
-    channels: Annotated[list[ChannelIn], Field(min_length=1)]
+    channels: Annotated[list[ChannelIn], Field(min_length=1)] | None = None
+    scalars: Annotated[list[dict[str, Any]], Field(min_length=1, max_length=256)] | None = None
 
 
 class MeasurementOut(BaseModel):
@@ -42,3 +45,4 @@ class MeasurementOut(BaseModel):
     sha256: str
     created_at: str | None
     channels: list[dict[str, Any]]
+    scalars: list[dict[str, Any]] = []

@@ -1,5 +1,7 @@
 """Measurement logic: read an upload (any format of ``solver.validation``), store it, read it.
 
+A measurement holds channels, scalar results (``scalar_rows``), or both.
+
 Nothing half-imported is stored: the whole file is parsed first, then the measurement and all
 its channels are written in one transaction. Every lookup is scoped to the tenant (another
 tenant's id is not found).
@@ -29,13 +31,14 @@ from ..db import Database, iso_utc, utcnow
 from ..engine import queue
 from ..fields import NUL_MESSAGE, channel_error
 from ..problems import Problem
-from . import codec, upload
-from .models import Measurement, MeasurementChannel
+from . import codec, scalar_rows, upload
+from .models import Measurement, MeasurementChannel, MeasurementScalar
 from .schemas import MeasurementOut
 
 log = logging.getLogger(__name__)
 MEASUREMENTS = cast(sa.Table, Measurement.__table__)
 CHANNELS = cast(sa.Table, MeasurementChannel.__table__)
+SCALARS = cast(sa.Table, MeasurementScalar.__table__)
 
 
 def too_large(size: int, filename: str) -> Problem:
@@ -118,6 +121,22 @@ def read_upload(
     return channels
 
 
+def read_scalars_upload(data: bytes, *, filename: str) -> list[Any]:
+    """The scalars of an uploaded scalars part (JSON or CSV of FORMATS.md); a broken one is a
+    422 naming the scalar and its field."""
+    if len(data) > scalar_rows.MAX_SCALAR_BYTES:
+        limit = scalar_rows.MAX_SCALAR_BYTES // 2**20
+        raise _field_problem("scalars", f"{filename}: more than {limit} MiB of scalars")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise _field_problem("scalars", f"{filename}: not UTF-8 text") from None
+    try:
+        return scalar_rows.parse_upload_text(text, filename=filename)
+    except MeasurementError as exc:
+        raise measurement_problem(exc) from None
+
+
 def measurement_problem(exc: MeasurementError) -> Problem:
     field = exc.field
     return Problem(
@@ -161,17 +180,20 @@ def store(
     mapping: dict[str, Any] | None,
     idem: idempotency.Claim | None = None,
 ) -> str:
-    """Write the measurement and every channel in one transaction; returns its id. A channel
-    the model does not have is a 422 (nothing is stored)."""
+    """Write the measurement, every channel and every scalar (``channels.scalars``) in one
+    transaction; returns its id. A channel the model does not have is a 422 (nothing is
+    stored)."""
     check_model_channels(channels, mapping, json_upload=format == "json")
     measurement_id = queue.new_job_id()
     rows = codec.encode(measurement_id, channels)
+    scalars = scalar_rows.encode(measurement_id, list(channels.scalars))
     try:
         _insert(
             db,
             tenant_id,
             measurement_id,
             rows,
+            scalars,
             name,
             format,
             source_filename,
@@ -192,6 +214,7 @@ def _insert(
     tenant_id: int,
     measurement_id: str,
     rows: list[dict[str, Any]],
+    scalars: list[dict[str, Any]],
     name: str | None,
     format: str,
     source_filename: str | None,
@@ -209,11 +232,15 @@ def _insert(
                 source_filename=None if source_filename is None else source_filename[:255],
                 sha256=sha256,
                 n_channels=len(rows),
+                n_scalars=len(scalars),
                 mapping=mapping,
                 created_at=utcnow(),
             )
         )
-        conn.execute(CHANNELS.insert(), rows)
+        if rows:
+            conn.execute(CHANNELS.insert(), rows)
+        if scalars:
+            conn.execute(SCALARS.insert(), scalars)
         idempotency.record(conn, idem, measurement_id)
 
 
@@ -250,9 +277,34 @@ def load_channels(session: Session, m: Measurement) -> ChannelSet:
         .order_by(MeasurementChannel.position)
     )
     try:
-        return codec.decode(rows, source=m.source_filename or m.name or m.id, format=m.format)
+        out = codec.decode(rows, source=m.source_filename or m.name or m.id, format=m.format)
     except codec.CorruptMeasurement as exc:
         raise Problem(500, str(exc), slug="corrupt-measurement") from None
+    out.scalars = load_scalars(session, m.id)
+    return out
+
+
+def load_scalars(session: Session, measurement_id: str) -> list[Any]:
+    """The measurement's scalars (``solver.validation.scalars.Scalar``), in upload order."""
+    rows = session.scalars(
+        sa.select(MeasurementScalar)
+        .where(MeasurementScalar.measurement_id == measurement_id)
+        .order_by(MeasurementScalar.position)
+    )
+    try:
+        return scalar_rows.decode(rows)
+    except MeasurementError as exc:
+        raise Problem(500, str(exc), slug="corrupt-measurement") from None
+
+
+def scalar_setups(session: Session, measurement_id: str) -> list[str]:
+    """The set-ups the measurement's scalars belong to, in order of first appearance."""
+    rows = session.scalars(
+        sa.select(MeasurementScalar.setup)
+        .where(MeasurementScalar.measurement_id == measurement_id)
+        .order_by(MeasurementScalar.position)
+    )
+    return list(dict.fromkeys(rows))
 
 
 def out(m: Measurement, channels: ChannelSet) -> MeasurementOut:
@@ -264,6 +316,7 @@ def out(m: Measurement, channels: ChannelSet) -> MeasurementOut:
         sha256=m.sha256,
         created_at=iso_utc(m.created_at),
         channels=[c.to_json() for c in channels.channels.values()],
+        scalars=[sc.to_json() for sc in channels.scalars],
     )
 
 
@@ -284,6 +337,7 @@ class MeasurementSummary(BaseModel):
     sha256: str
     created_at: str | None
     channels: list[dict[str, Any]]
+    scalars: list[dict[str, Any]] = []
 
 
 def list_measurements(
@@ -319,6 +373,15 @@ def list_measurements(
                     "source": c.source,
                 }
             )
+    scalars: dict[str, list[dict[str, Any]]] = {m.id: [] for m in rows}
+    if rows:
+        found = session.scalars(
+            sa.select(MeasurementScalar)
+            .where(MeasurementScalar.measurement_id.in_(list(scalars)))
+            .order_by(MeasurementScalar.measurement_id, MeasurementScalar.position)
+        ).all()
+        for r in found:
+            scalars[r.measurement_id].extend(sc.to_json() for sc in scalar_rows.decode([r]))
     items = [
         MeasurementSummary(
             id=m.id,
@@ -328,6 +391,7 @@ def list_measurements(
             sha256=m.sha256,
             created_at=iso_utc(m.created_at),
             channels=channels[m.id],
+            scalars=scalars[m.id],
         )
         for m in rows
     ]
@@ -377,6 +441,7 @@ def delete(db: Database, *, tenant_id: int, measurement_id: str) -> None:
             if referrers:
                 raise in_use(what, referrers)
             conn.execute(CHANNELS.delete().where(CHANNELS.c.measurement_id == measurement_id))
+            conn.execute(SCALARS.delete().where(SCALARS.c.measurement_id == measurement_id))
             conn.execute(MEASUREMENTS.delete().where(MEASUREMENTS.c.id == measurement_id))
             keys = idempotency.KEYS
             conn.execute(
