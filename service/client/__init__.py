@@ -10,6 +10,9 @@ with Client("http://127.0.0.1:8000", api_key) as babt:
     frame = babt.histories(job, ["bfd", "right_lung.pressure"])   # pandas, SI units
 ```
 
+Sweeps: ``babt.create_sweep(spec, axes=[...], design={"kind": "latin_hypercube", "n": 64})``,
+then ``wait_sweep``, ``sweep_table`` (pandas), ``pareto``, ``sensitivity`` and ``sweep_plot``.
+
 Answers are pydantic models (``service.client.models``); errors are ``BabtError`` subclasses
 with the problem+json's ``type``, ``title``, ``status``, ``detail`` and ``errors``.
 """
@@ -29,7 +32,17 @@ from .errors import (
     ValidationFailed,
     WaitTimeout,
 )
-from .models import Comparison, Job, Measurement, ResultSummary, Revision, Study
+from .models import (
+    Comparison,
+    Job,
+    Measurement,
+    Pareto,
+    ResultSummary,
+    Revision,
+    Sensitivity,
+    Study,
+    Sweep,
+)
 from .retry import RetryPolicy
 from .sync import Client
 
@@ -45,14 +58,17 @@ __all__ = [
     "Job",
     "Measurement",
     "NotFound",
+    "Pareto",
     "PollSchedule",
     "RateLimited",
     "ResultSummary",
     "RetryPolicy",
     "Revision",
+    "Sensitivity",
     "ServerError",
     "ServiceUnavailable",
     "Study",
+    "Sweep",
     "Unauthorized",
     "ValidationFailed",
     "WaitTimeout",

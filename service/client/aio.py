@@ -5,7 +5,7 @@ from __future__ import annotations
 import asyncio
 import time
 from collections.abc import Awaitable, Callable, Mapping, Sequence
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
 import httpx
 
@@ -19,9 +19,20 @@ from .base import (
     make_policy,
     request_kwargs,
 )
-from .calls import Call, FileLike, HistoriesAs, SpecLike
+from .calls import Call, FileLike, HistoriesAs, SpecLike, SweepTableAs
 from .errors import WaitTimeout, connection_failed, error_for
-from .models import Comparison, Job, JobPage, Measurement, ResultSummary, Revision, Study
+from .models import (
+    Comparison,
+    Job,
+    JobPage,
+    Measurement,
+    Pareto,
+    ResultSummary,
+    Revision,
+    Sensitivity,
+    Study,
+    Sweep,
+)
 from .retry import RetryPolicy
 
 T = TypeVar("T")
@@ -327,3 +338,78 @@ class AsyncClient:
 
     async def delete_study(self, study: Any) -> None:
         await self._send(calls.delete("studies", study))
+
+    # sweeps
+
+    async def create_sweep(
+        self,
+        spec: SpecLike,
+        *,
+        axes: Sequence[Mapping[str, Any]],
+        design: Mapping[str, Any],
+        name: str | None = None,
+        effects: Sequence[Mapping[str, Any]] | None = None,
+        outputs: Sequence[str] | None = None,
+        idempotency_key: str | None = None,
+    ) -> Sweep:
+        """Queue a sweep: ``spec`` varied along ``axes`` by ``design`` (API.md "Sweeps"),
+        e.g. ``axes=[{"path": "projectile.velocity_m_s", "range": {"min": 800, "max": 900}}]``,
+        ``design={"kind": "latin_hypercube", "n": 64, "seed": 1}``."""
+        return await self._send(
+            calls.create_sweep(
+                spec,
+                axes=axes,
+                design=design,
+                name=name,
+                effects=effects,
+                outputs=outputs,
+                idempotency_key=idempotency_key,
+            )
+        )
+
+    async def sweep(self, sweep: Any) -> Sweep:
+        return await self._send(calls.sweep(sweep))
+
+    async def wait_sweep(
+        self, sweep: Any, *, progress: Progress | None = None, timeout: float | None = None
+    ) -> Sweep:
+        """Poll until the sweep's job has ended; ``progress(sweep)`` sees designs_done."""
+        return await self._wait(
+            lambda: self.sweep(sweep),
+            lambda s: s.done,
+            what=f"sweep {calls.resource_id(sweep)}",
+            progress=progress,
+            timeout_s=timeout,
+        )
+
+    async def sweep_table(self, sweep: Any, *, as_: SweepTableAs = "pandas") -> Any:
+        """The table, one row per design: a pandas DataFrame, the CSV text or the JSON rows."""
+        return await self._send(calls.sweep_table(sweep, as_=as_))
+
+    async def pareto(self, sweep: Any, objectives: Sequence[str] | str | None = None) -> Pareto:
+        """The non-dominated designs; each objective minimised, ``max:<pointer>`` maximised."""
+        return await self._send(calls.pareto(sweep, objectives=objectives))
+
+    async def sensitivity(self, sweep: Any, output: str | None = None) -> Sensitivity:
+        """Sobol' first-order and total indices of ``output`` (a ``sobol`` design)."""
+        return await self._send(calls.sensitivity(sweep, output=output))
+
+    async def sweep_plot(
+        self,
+        sweep: Any,
+        kind: Literal["scatter", "pareto"],
+        pointers: Sequence[str] | str | None = None,
+    ) -> bytes:
+        """PNG bytes of the scatter matrix (``pointers``: outputs) or the Pareto front
+        (``pointers``: objectives)."""
+        return await self._send(calls.sweep_plot(sweep, kind, pointers=pointers))
+
+    async def sweeps(self, *, limit: int | None = None, cursor: str | None = None) -> list[Sweep]:
+        """One page of the tenant's sweeps, newest first (without their tables)."""
+        return await self._send(calls.sweeps(limit=limit, cursor=cursor))
+
+    async def cancel_sweep(self, sweep: Any) -> Sweep:
+        return await self._send(calls.cancel_sweep(sweep))
+
+    async def delete_sweep(self, sweep: Any) -> None:
+        await self._send(calls.delete("sweeps", sweep))

@@ -20,9 +20,12 @@ from .models import (
     Job,
     JobPage,
     Measurement,
+    Pareto,
     ResultSummary,
     Revision,
+    Sensitivity,
     Study,
+    Sweep,
 )
 
 T = TypeVar("T")
@@ -327,3 +330,111 @@ def revision(study_ref: Any, n: int) -> Call[Revision]:
 def error_history_png(study_ref: Any) -> Call[bytes]:
     path = f"/v1/studies/{resource_id(study_ref)}/error-history.png"
     return Call("GET", path, lambda r: r.content)
+
+
+# sweeps
+
+SweepTableAs = Literal["pandas", "csv", "json"]
+
+
+def create_sweep(
+    spec: SpecLike,
+    *,
+    axes: Sequence[Mapping[str, Any]],
+    design: Mapping[str, Any],
+    name: str | None,
+    effects: Sequence[Mapping[str, Any]] | None,
+    outputs: Sequence[str] | None,
+    idempotency_key: str | None,
+) -> Call[Sweep]:
+    body = _drop_none(
+        {
+            "name": name,
+            "spec": spec_dict(spec),
+            "axes": [dict(a) for a in axes],
+            "design": dict(design),
+            "effects": None if effects is None else [dict(e) for e in effects],
+            "outputs": None if outputs is None else list(outputs),
+        }
+    )
+    return Call("POST", "/v1/sweeps", _model(Sweep), json=body, headers=_idem(idempotency_key))
+
+
+def sweep(ref: Any) -> Call[Sweep]:
+    return Call("GET", f"/v1/sweeps/{resource_id(ref)}", _model(Sweep))
+
+
+def sweep_table(ref: Any, *, as_: SweepTableAs) -> Call[Any]:
+    """``pandas``: one row per design indexed by ``design``, a column per axis path and per
+    output pointer, then ``status`` and ``job_id``; ``csv``: FORMATS.md's sweep table CSV;
+    ``json``: the sweep's ``rows``."""
+    path = f"/v1/sweeps/{resource_id(ref)}"
+    if as_ == "csv":
+        return Call("GET", path, lambda r: r.text, params={"format": "csv"})
+    if as_ == "json":
+        return Call("GET", path, lambda r: r.json()["rows"])
+    if as_ == "pandas":
+        return Call("GET", path, _sweep_frame)
+    raise ValueError(f"as_ must be 'pandas', 'csv' or 'json', not {as_!r}")
+
+
+def _sweep_frame(r: httpx.Response) -> Any:
+    import pandas as pd
+
+    body = Sweep.model_validate(r.json())
+    records = [
+        {
+            "design": row.design,
+            **row.inputs,
+            **row.outputs,
+            "status": row.status,
+            "job_id": row.job_id,
+        }
+        for row in body.rows
+    ]
+    columns = [*body.columns, "status", "job_id"]
+    return pd.DataFrame.from_records(records, columns=columns).set_index("design")
+
+
+def _pointers(items: Sequence[str] | str | None) -> str | None:
+    if items is None:
+        return None
+    return items if isinstance(items, str) else ",".join(items)
+
+
+def pareto(ref: Any, *, objectives: Sequence[str] | str | None) -> Call[Pareto]:
+    params = _drop_none({"objectives": _pointers(objectives)})
+    return Call("GET", f"/v1/sweeps/{resource_id(ref)}/pareto", _model(Pareto), params=params)
+
+
+def sensitivity(ref: Any, *, output: str | None) -> Call[Sensitivity]:
+    params = _drop_none({"output": output})
+    path = f"/v1/sweeps/{resource_id(ref)}/sensitivity"
+    return Call("GET", path, _model(Sensitivity), params=params)
+
+
+def sweep_plot(
+    ref: Any, kind: Literal["scatter", "pareto"], *, pointers: Sequence[str] | str | None
+) -> Call[bytes]:
+    """PNG: ``scatter`` (outputs against axes; ``pointers`` the outputs) or ``pareto``
+    (``pointers`` the objectives)."""
+    if kind not in ("scatter", "pareto"):
+        raise ValueError(f"kind must be 'scatter' or 'pareto', not {kind!r}")
+    key = "outputs" if kind == "scatter" else "objectives"
+    params = _drop_none({key: _pointers(pointers)})
+    path = f"/v1/sweeps/{resource_id(ref)}/plots/{kind}.png"
+    return Call("GET", path, lambda r: r.content, params=params)
+
+
+def cancel_sweep(ref: Any) -> Call[Sweep]:
+    return Call("POST", f"/v1/sweeps/{resource_id(ref)}/cancel", _model(Sweep), json={})
+
+
+def sweeps(*, limit: int | None, cursor: str | None) -> Call[list[Sweep]]:
+    params = _drop_none({"limit": limit, "cursor": cursor})
+    return Call(
+        "GET",
+        "/v1/sweeps",
+        lambda r: [Sweep.model_validate(item) for item in r.json()["items"]],
+        params=params,
+    )

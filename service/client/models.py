@@ -278,3 +278,72 @@ class Study(_Open):
     def done(self) -> bool:
         """Every revision has ended."""
         return all(r.done for r in self.revisions)
+
+
+class SweepRow(_Open):
+    """One design of a sweep: its axis values, its outputs (null until it has succeeded)."""
+
+    design: int
+    inputs: dict[str, Any] = {}
+    outputs: dict[str, Any] = {}
+    status: Status
+    job_id: str | None = None
+    error: dict[str, Any] | None = None
+
+
+class Sweep(_Open):
+    """``GET /v1/sweeps/{id}``: status, progress and the table (``columns``, ``rows``)."""
+
+    id: str
+    name: str | None = None
+    status: Status
+    progress: float = 0.0
+    designs_total: int = 0
+    designs_done: int = 0
+    designs_failed: int = 0
+    solves: int = 0
+    job_id: str
+    created_at: str | None = None
+    finished_at: str | None = None
+    error: dict[str, Any] | None = None
+    spec: dict[str, Any] = {}
+    axes: list[dict[str, Any]] = []
+    design: dict[str, Any] = {}
+    effects: list[dict[str, Any]] = []
+    outputs: list[str] = []
+    columns: list[str] = []
+    rows: list[SweepRow] = []
+
+    @property
+    def done(self) -> bool:
+        return self.status in TERMINAL
+
+
+class Objective(_Open):
+    pointer: str
+    sense: Literal["min", "max"]
+
+
+class Pareto(_Open):
+    """``GET /v1/sweeps/{id}/pareto``: the non-dominated designs."""
+
+    objectives: list[Objective]
+    designs_considered: int
+    front: list[SweepRow]
+
+
+class SobolIndex(_Open):
+    S1: float | None = None
+    S1_conf: float | None = None
+    ST: float | None = None
+    ST_conf: float | None = None
+
+
+class Sensitivity(_Open):
+    """``GET /v1/sweeps/{id}/sensitivity``: Sobol' indices of one output per axis."""
+
+    output: str
+    method: str
+    n_base: int
+    conf_level: float
+    indices: dict[str, SobolIndex]

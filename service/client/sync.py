@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
 import httpx
 
@@ -18,9 +18,20 @@ from .base import (
     make_policy,
     request_kwargs,
 )
-from .calls import Call, FileLike, HistoriesAs, SpecLike
+from .calls import Call, FileLike, HistoriesAs, SpecLike, SweepTableAs
 from .errors import WaitTimeout, connection_failed, error_for
-from .models import Comparison, Job, JobPage, Measurement, ResultSummary, Revision, Study
+from .models import (
+    Comparison,
+    Job,
+    JobPage,
+    Measurement,
+    Pareto,
+    ResultSummary,
+    Revision,
+    Sensitivity,
+    Study,
+    Sweep,
+)
 from .retry import RetryPolicy
 
 T = TypeVar("T")
@@ -330,3 +341,78 @@ class Client:
 
     def delete_study(self, study: Any) -> None:
         self._send(calls.delete("studies", study))
+
+    # sweeps
+
+    def create_sweep(
+        self,
+        spec: SpecLike,
+        *,
+        axes: Sequence[Mapping[str, Any]],
+        design: Mapping[str, Any],
+        name: str | None = None,
+        effects: Sequence[Mapping[str, Any]] | None = None,
+        outputs: Sequence[str] | None = None,
+        idempotency_key: str | None = None,
+    ) -> Sweep:
+        """Queue a sweep: ``spec`` varied along ``axes`` by ``design`` (API.md "Sweeps"),
+        e.g. ``axes=[{"path": "projectile.velocity_m_s", "range": {"min": 800, "max": 900}}]``,
+        ``design={"kind": "latin_hypercube", "n": 64, "seed": 1}``."""
+        return self._send(
+            calls.create_sweep(
+                spec,
+                axes=axes,
+                design=design,
+                name=name,
+                effects=effects,
+                outputs=outputs,
+                idempotency_key=idempotency_key,
+            )
+        )
+
+    def sweep(self, sweep: Any) -> Sweep:
+        return self._send(calls.sweep(sweep))
+
+    def wait_sweep(
+        self, sweep: Any, *, progress: Progress | None = None, timeout: float | None = None
+    ) -> Sweep:
+        """Poll until the sweep's job has ended; ``progress(sweep)`` sees designs_done."""
+        return self._wait(
+            lambda: self.sweep(sweep),
+            lambda s: s.done,
+            what=f"sweep {calls.resource_id(sweep)}",
+            progress=progress,
+            timeout_s=timeout,
+        )
+
+    def sweep_table(self, sweep: Any, *, as_: SweepTableAs = "pandas") -> Any:
+        """The table, one row per design: a pandas DataFrame, the CSV text or the JSON rows."""
+        return self._send(calls.sweep_table(sweep, as_=as_))
+
+    def pareto(self, sweep: Any, objectives: Sequence[str] | str | None = None) -> Pareto:
+        """The non-dominated designs; each objective minimised, ``max:<pointer>`` maximised."""
+        return self._send(calls.pareto(sweep, objectives=objectives))
+
+    def sensitivity(self, sweep: Any, output: str | None = None) -> Sensitivity:
+        """Sobol' first-order and total indices of ``output`` (a ``sobol`` design)."""
+        return self._send(calls.sensitivity(sweep, output=output))
+
+    def sweep_plot(
+        self,
+        sweep: Any,
+        kind: Literal["scatter", "pareto"],
+        pointers: Sequence[str] | str | None = None,
+    ) -> bytes:
+        """PNG bytes of the scatter matrix (``pointers``: outputs) or the Pareto front
+        (``pointers``: objectives)."""
+        return self._send(calls.sweep_plot(sweep, kind, pointers=pointers))
+
+    def sweeps(self, *, limit: int | None = None, cursor: str | None = None) -> list[Sweep]:
+        """One page of the tenant's sweeps, newest first (without their tables)."""
+        return self._send(calls.sweeps(limit=limit, cursor=cursor))
+
+    def cancel_sweep(self, sweep: Any) -> Sweep:
+        return self._send(calls.cancel_sweep(sweep))
+
+    def delete_sweep(self, sweep: Any) -> None:
+        self._send(calls.delete("sweeps", sweep))

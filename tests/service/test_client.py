@@ -313,3 +313,37 @@ def test_babt_submit_wait(service: Service, tmp_path: Path) -> None:
     )
     assert bad.returncode == 2 and "projectile.velocity_m_s" in bad.stderr, bad.stderr
     assert os.environ.get("BABT_API_KEY") != service.key  # the test's own environment untouched
+
+
+def test_sweep_through_the_client(service: Service) -> None:
+    axes = [{"path": "armor.layers[1].thickness_mm", "values": [10.0, 14.0]}]
+    outputs = ["/bfd/peak_mm", "/armor/areal_density_kg_m2"]
+    seen: list[Any] = []
+    with Client(service.url, service.key) as babt:
+        sweep = babt.create_sweep(
+            SHORT_SPEC, axes=axes, design={"kind": "grid"}, name="client grid", outputs=outputs
+        )
+        assert sweep.designs_total == 2 and sweep.status == "queued"
+        done = babt.wait_sweep(sweep, progress=seen.append, timeout=300)
+        assert done.status == "succeeded" and done.designs_done == 2 and seen[-1] == done
+        frame = babt.sweep_table(done)
+        csv = babt.sweep_table(done, as_="csv")
+        front = babt.pareto(done, outputs)
+        scatter = babt.sweep_plot(done, "scatter")
+        pareto_png = babt.sweep_plot(done, "pareto", outputs)
+        with pytest.raises(Conflict) as not_sobol:
+            babt.sensitivity(done, "/bfd/peak_mm")
+        assert [s.id for s in babt.sweeps(limit=5)][0] == done.id
+    backing = "armor.layers[1].thickness_mm"
+    assert list(frame.index) == [0, 1] and list(frame[backing]) == [10.0, 14.0]
+    assert (frame["status"] == "succeeded").all()
+    for row in done.rows:
+        assert frame.loc[row.design, "/bfd/peak_mm"] == row.outputs["/bfd/peak_mm"]
+    # the thicker backing weighs more: both designs are on the (mass, BFD) front only if it
+    # also deforms less; the front is never empty and holds only the sweep's designs
+    assert frame["/armor/areal_density_kg_m2"].is_monotonic_increasing
+    assert 1 <= len(front.front) <= 2 and front.designs_considered == 2
+    assert [o.pointer for o in front.objectives] == outputs
+    assert csv.count("\n") >= 3 and backing in csv
+    assert scatter.startswith(b"\x89PNG") and pareto_png.startswith(b"\x89PNG")
+    assert not_sobol.value.type == "/problems/not-a-sobol-design"
