@@ -9,7 +9,9 @@ solved (the solver is deterministic, so the replay takes the same path), then ei
 next round or finishes the report. The baseline solve is the compared model run itself.
 
 When the solver module is not importable, ``diagnose: true`` is refused with a clear 422
-rather than accepted and silently ignored.
+rather than accepted and silently ignored. A comparison over several set-ups (``specs``) has
+each round's solve of every set-up as its own child (payload ``setup``); a measurement with
+scalars reads each child's summary with its histories.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from ..problems import Problem
 
 ROUND = "diagnosis_round"
 KEY = "diagnosis_key"
+SETUP = "setup"
 _NEEDED = ("plan_diagnosis", "advance_diagnosis", "finish_diagnosis")
 
 
@@ -39,8 +42,9 @@ def module() -> ModuleType | None:
     return mod
 
 
-def check_request(candidates: list[str] | None) -> None:
-    """A 422 when diagnosis is unavailable or a candidate is not in the effect catalog."""
+def check_request(candidates: Any) -> None:
+    """A 422 when diagnosis is unavailable, a candidate is not in the effect catalog, or the
+    kinds named (``{"names", "kinds"}``) hold no effect of the catalog."""
     if module() is None:
         raise Problem(
             422,
@@ -48,18 +52,39 @@ def check_request(candidates: list[str] | None) -> None:
             slug="diagnosis-unavailable",
             errors=[{"field": "diagnose", "message": "diagnosis is not available in this build"}],
         )
-    if candidates:
+    names = candidates if isinstance(candidates, list) else getattr(candidates, "names", None)
+    kinds = None if isinstance(candidates, list) else getattr(candidates, "kinds", None)
+    if candidates is not None and not isinstance(candidates, list) and not names and not kinds:
+        raise Problem(
+            422,
+            "candidates: give names, kinds, or both",
+            slug="validation-error",
+            errors=[{"field": "candidates", "message": "give names, kinds, or both"}],
+        )
+    if kinds:
+        from solver.effects import catalog
+
+        if not names and not any(e.kind in kinds for e in catalog().values()):
+            message = f"no effect in the catalog is of the kinds {', '.join(kinds)}"
+            raise Problem(
+                422,
+                f"candidates.kinds: {message}",
+                slug="validation-error",
+                errors=[{"field": "candidates.kinds", "message": message}],
+            )
+    if names:
         from solver.effects import catalog
 
         known = catalog()
-        for i, name in enumerate(candidates):
+        where = "candidates" if isinstance(candidates, list) else "candidates.names"
+        for i, name in enumerate(names):
             if name not in known:
                 message = f"unknown effect '{name}'; known: {', '.join(sorted(known)) or 'none'}"
                 raise Problem(
                     422,
-                    f"candidates[{i}]: {message}",
+                    f"{where}[{i}]: {message}",
                     slug="validation-error",
-                    errors=[{"field": f"candidates[{i}]", "message": message}],
+                    errors=[{"field": f"{where}[{i}]", "message": message}],
                 )
 
 
@@ -95,22 +120,83 @@ def shot_histories(session: Any, tenant_id: int, job_id: str, shots: int) -> Any
     )
 
 
-def _solved(ctx: kinds.JobContext) -> dict[int, dict[str, dict[str, Any]]]:
-    """The diagnosis children by round and key: ``{"id", "status", "error"}``."""
+def _children(ctx: kinds.JobContext) -> list[Any]:
     from ..engine.models import Job
 
-    out: dict[int, dict[str, dict[str, Any]]] = {}
     with ctx.db.session() as session:
-        rows = session.execute(
-            sa.select(Job.id, Job.payload, Job.status, Job.error)
-            .where(Job.parent_id == ctx.job_id)
-            .order_by(Job.id)
-        ).all()
-    for row in rows:
-        if ROUND in (row.payload or {}):
-            child = {"id": row.id, "status": row.status, "error": row.error}
-            out.setdefault(int(row.payload[ROUND]), {})[str(row.payload[KEY])] = child
+        return list(
+            session.execute(
+                sa.select(Job.id, Job.payload, Job.status, Job.error)
+                .where(Job.parent_id == ctx.job_id)
+                .order_by(Job.id)
+            ).all()
+        )
+
+
+def model_children(ctx: kinds.JobContext) -> dict[str | None, dict[str, Any]]:
+    """The comparison's model runs (children that are not diagnosis solves) by the set-up
+    their payload names (None: a single spec's run)."""
+    out: dict[str | None, dict[str, Any]] = {}
+    for row in _children(ctx):
+        payload = row.payload or {}
+        if ROUND in payload:
+            continue
+        name = payload.get(SETUP)
+        out.setdefault(name, {"id": row.id, "status": row.status, "error": row.error})
     return out
+
+
+def _solved(ctx: kinds.JobContext, primary: str) -> dict[int, dict[str, dict[str, Any]]]:
+    """The diagnosis children by round, key and set-up: ``{"id", "status", "error"}``."""
+    out: dict[int, dict[str, dict[str, Any]]] = {}
+    for row in _children(ctx):
+        payload = row.payload or {}
+        if ROUND in payload:
+            child = {"id": row.id, "status": row.status, "error": row.error}
+            by_key = out.setdefault(int(payload[ROUND]), {})
+            by_key.setdefault(str(payload[KEY]), {})[str(payload.get(SETUP) or primary)] = child
+    return out
+
+
+def answer_of(
+    session: Any, tenant_id: int, job_id: str, shots: int, with_summary: bool, shot: int = 1
+) -> Any:
+    """A stored run as the solver's diagnosis and comparison read it: its histories (a
+    sequence's merged, ``shot_histories``), or with ``with_summary`` a ``Result`` of its
+    summary and histories (every shot's for a sequence), which scalars are read from."""
+    from solver.result import Result
+
+    from ..jobs import service as jobs_service
+
+    if not with_summary:
+        if shots:
+            return shot_histories(session, tenant_id, job_id, shots)
+        return jobs_service.get_histories(
+            session, tenant_id=tenant_id, job_id=job_id, shot=shot, channels=None
+        )
+    summary = jobs_service.get_result(session, tenant_id=tenant_id, job_id=job_id)
+    numbers = range(1, shots + 1) if shots else [shot]
+    hists = [
+        jobs_service.get_histories(
+            session, tenant_id=tenant_id, job_id=job_id, shot=k, channels=None
+        )
+        for k in numbers
+    ]
+    return Result(summary=summary, histories=hists)
+
+
+def histories_of_answer(answer: Any, shots: int) -> Any:
+    """The histories the channels are compared with (a sequence's merged)."""
+    from solver.validation.diagnosis.sequence import histories_of
+
+    return histories_of(answer, bool(shots))
+
+
+def setup_runs(answers: dict[str, Any], shots: int) -> dict[str, Any]:
+    """Each set-up's run as the scalars read it (``solver.validation.scalars.SetupRun``)."""
+    from solver.validation.diagnosis.curves import run_of
+
+    return {name: run_of(a, bool(shots)) for name, a in answers.items()}
 
 
 def failed_answer(mod: Any, child: dict[str, Any]) -> Any | None:
@@ -133,16 +219,18 @@ def step(
     measurement: Any,
     model: Any,
     channels: list[str] | None,
-    candidates: list[str] | None,
+    candidates: Any,
     shots: int = 0,
+    setup: str | None = None,
+    setups: dict[str, dict[str, Any]] | None = None,
 ) -> kinds.Spawn | tuple[dict[str, Any] | None, str | None]:
     """Replay the rounds solved so far; ``Spawn`` the next round, or return the finished
     report (``(diagnosis, None)``), or ``(None, why)`` when a diagnosis solve failed.
-    ``shots``: a sequence measured as a whole (``sequence_shots``), else 0."""
+    ``shots``: a sequence measured as a whole (``sequence_shots``), else 0. ``model``: the
+    compared runs' answers by set-up (``answer_of``), or one answer; ``setup``: the set-up
+    the channels belong to, ``setups``: the other set-ups' specs."""
     from solver.spec import parse_spec, spec_sha256
     from solver.validation import ComparisonError
-
-    from ..jobs import service as jobs_service
 
     mod = module()
     if mod is None:
@@ -150,54 +238,60 @@ def step(
     baseline = getattr(mod, "BASELINE", "baseline")
     try:
         state = mod.plan_diagnosis(
-            parse_spec(spec), measurement, channels=channels, candidates=candidates
+            parse_spec(spec),
+            measurement,
+            channels=channels,
+            candidates=candidates,
+            setup=setup,
+            setups={k: parse_spec(v) for k, v in (setups or {}).items()},
         )
     except ComparisonError as exc:
         return None, str(exc)
-    solved = _solved(ctx)
+    primary = state.setup
+    answers = model if isinstance(model, dict) else {primary: model}
+    with_summary = bool(measurement.scalars)
+    solved = _solved(ctx, primary)
     n = 0
     while not state.done:
         children = solved.get(n, {})
         results: dict[str, Any] = {}
         pending = []
         for req in state.requests:
+            names = [primary, *req.extra]
             if req.key == baseline:
-                results[req.key] = model
-            elif req.key in children:
-                child = children[req.key]
-                if child["status"] != "succeeded":
-                    failed = failed_answer(mod, child)
-                    if failed is None:
-                        why = (child.get("error") or {}).get("message") or child["status"]
-                        return None, f"the diagnosis solve {req.key} did not succeed: {why}"
-                    results[req.key] = failed
-                    continue
-                with ctx.db.session() as session:
-                    results[req.key] = (
-                        shot_histories(session, ctx.tenant_id, child["id"], shots)
-                        if shots
-                        else jobs_service.get_histories(
-                            session,
-                            tenant_id=ctx.tenant_id,
-                            job_id=child["id"],
-                            shot=1,
-                            channels=None,
-                        )
-                    )
+                got: dict[str, Any] = {k: answers[k] for k in names}
+            elif req.key in children and all(k in children[req.key] for k in names):
+                got = {}
+                for k in names:
+                    child = children[req.key][k]
+                    if child["status"] != "succeeded":
+                        failed = failed_answer(mod, child)
+                        if failed is None:
+                            why = (child.get("error") or {}).get("message") or child["status"]
+                            return None, f"the diagnosis solve {req.key} did not succeed: {why}"
+                        got[k] = failed
+                        continue
+                    with ctx.db.session() as session:
+                        got[k] = answer_of(session, ctx.tenant_id, child["id"], shots,
+                                           with_summary)  # fmt: skip
             else:
                 pending.append(req)
+                continue
+            results[req.key] = got if req.extra else got[primary]
         if pending:
             spawn = [
                 kinds.ChildJob(
                     "simulation",
                     {
-                        "spec": req.spec.model_dump(mode="json", exclude_none=True),
+                        "spec": sp.model_dump(mode="json", exclude_none=True),
                         ROUND: n,
                         KEY: req.key,
+                        **({SETUP: name} if req.extra else {}),
                     },
-                    spec_sha256=spec_sha256(req.spec),
+                    spec_sha256=spec_sha256(sp),
                 )
                 for req in pending
+                for name, sp in [(primary, req.spec), *req.extra.items()]
             ]
             return kinds.Spawn(spawn, next_step=ctx.step + 1, stage=f"diagnosis round {n + 1}")
         try:

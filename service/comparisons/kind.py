@@ -1,12 +1,14 @@
 """The ``comparison`` job kind: a model run against a stored measurement.
 
-Step 0 with a spec returns ``Spawn`` with the model run as a child ``simulation`` job; step 1
-(the continuation, queued when that child has ended) reads its histories. With ``model_job_id``
-the job compares that succeeded run at once. With ``diagnose`` the later steps fan the
-diagnosis's solves out as further children (``comparisons.diagnosis``). The report is
-``solver.validation.compare``'s (API.md), plus which model run was compared; it becomes the
-job's result. A comparison that cannot be made (a channel the model lacks, no common time
-window) is a deterministic failure.
+Step 0 with a spec returns ``Spawn`` with the model run as a child ``simulation`` job (with
+``specs``, one child per set-up, its payload naming the set-up); step 1 (the continuation,
+queued when those children have ended) reads their histories, and with scalars in the
+measurement their summaries. With ``model_job_id`` the job compares that succeeded run at
+once. The channels are compared with the first set-up's run, each scalar with its set-up's.
+With ``diagnose`` the later steps fan the diagnosis's solves out as further children
+(``comparisons.diagnosis``). The report is ``solver.validation.compare``'s (API.md), plus
+which model runs were compared; it becomes the job's result. A comparison that cannot be
+made (a channel the model lacks, no common time window) is a deterministic failure.
 """
 
 from __future__ import annotations
@@ -20,34 +22,55 @@ from . import diagnosis
 KIND = "comparison"
 
 
-def _model_run(ctx: kinds.JobContext) -> str:
-    """The id of the succeeded simulation to compare (the child, or the one named)."""
+def _model_runs(ctx: kinds.JobContext) -> dict[str, str]:
+    """The succeeded simulation of each set-up to compare, by set-up name, the first being
+    the one the channels are compared with (the children, or the run named)."""
+    from .service import setup_of
+
     p = ctx.payload
     if p.get("spec") is None:
-        return str(p["model_job_id"])
-    runs = [c for c in ctx.children() if c["kind"] == "simulation"]
-    if not runs:
-        raise kinds.PermanentFailure("model_run_missing", "the model run was not queued")
-    run = runs[0]  # the model run is the first child; diagnosis solves come later
-    if run["status"] != "succeeded":
-        why = (run.get("error") or {}).get("message") or run["status"]
-        raise kinds.PermanentFailure(
-            "model_run_failed", f"the model run {run['id']} did not succeed: {why}"
-        )
-    return str(run["id"])
+        return {setup_of(_model_spec(ctx, str(p["model_job_id"]))): str(p["model_job_id"])}
+    names = list(p.get("specs") or {}) or [setup_of(p["spec"])]
+    found = diagnosis.model_children(ctx)
+    runs: dict[str, str] = {}
+    for k, name in enumerate(names):
+        run = found.get(name) or (found.get(None) if k == 0 else None)
+        if run is None:
+            raise kinds.PermanentFailure("model_run_missing", "the model run was not queued")
+        if run["status"] != "succeeded":
+            why = (run.get("error") or {}).get("message") or run["status"]
+            raise kinds.PermanentFailure(
+                "model_run_failed", f"the model run {run['id']} did not succeed: {why}"
+            )
+        runs[name] = str(run["id"])
+    return runs
 
 
 def run(ctx: kinds.JobContext) -> kinds.Outcome:
     from solver.validation import ComparisonError, compare
 
-    from ..jobs import service as jobs_service
     from ..measurements import service as measurements
 
     p = ctx.payload
     if ctx.step == 0 and p.get("spec") is not None:
-        child = kinds.ChildJob("simulation", {"spec": p["spec"]}, spec_sha256=p.get("spec_sha256"))
-        return kinds.Spawn([child], next_step=1, stage="solving the model")
-    model_job_id = _model_run(ctx)
+        specs = p.get("specs") or {}
+        if specs:
+            hashes = p.get("specs_sha256") or {}
+            children = [
+                kinds.ChildJob(
+                    "simulation",
+                    {"spec": sp, diagnosis.SETUP: name},
+                    spec_sha256=hashes.get(name),
+                )
+                for name, sp in specs.items()
+            ]
+        else:
+            children = [
+                kinds.ChildJob("simulation", {"spec": p["spec"]}, spec_sha256=p.get("spec_sha256"))
+            ]
+        return kinds.Spawn(children, next_step=1, stage="solving the model")
+    runs = _model_runs(ctx)
+    primary, model_job_id = next(iter(runs.items()))
     ctx.progress(0.5, "comparing")
     shot = int(p.get("shot") or 1)
     spec = p["spec"] if p.get("spec") is not None else _model_spec(ctx, model_job_id)
@@ -60,16 +83,23 @@ def run(ctx: kinds.JobContext) -> kinds.Outcome:
             # a measurement of a whole sequence names its channels shot<k>.<channel>: it is
             # compared with every shot's histories under those names (diagnosis.shot_histories)
             shots = diagnosis.sequence_shots(spec, channels.names)
-            model = diagnosis.shot_histories(
-                session, ctx.tenant_id, model_job_id, shots
-            ) if shots else jobs_service.get_histories(
-                session, tenant_id=ctx.tenant_id, job_id=model_job_id, shot=shot, channels=None
-            )  # fmt: skip
+            answers = {
+                name: diagnosis.answer_of(
+                    session, ctx.tenant_id, job_id, shots, bool(channels.scalars), shot=shot
+                )
+                for name, job_id in runs.items()
+            }
         except Problem as exc:
             raise kinds.PermanentFailure("comparison_input", exc.detail) from None
+    model = diagnosis.histories_of_answer(answers[primary], shots)
+    scalar_runs = diagnosis.setup_runs(answers, shots) if channels.scalars else None
     try:
         report: dict[str, Any] = compare(
-            model, channels, channels=p.get("channels"), windows_us=p.get("windows")
+            model,
+            channels,
+            channels=p.get("channels"),
+            windows_us=p.get("windows"),
+            runs=scalar_runs,
         )
     except ComparisonError as exc:
         raise kinds.PermanentFailure("comparison_error", str(exc)) from None
@@ -77,6 +107,7 @@ def run(ctx: kinds.JobContext) -> kinds.Outcome:
         "comparison_id": p.get("comparison_id"),
         "measurement_id": p["measurement_id"],
         "model_job_id": model_job_id,
+        "setups": runs,
         "shot": shot,
         **({"shots": shots} if shots else {}),
         **report,
@@ -84,14 +115,17 @@ def run(ctx: kinds.JobContext) -> kinds.Outcome:
     }
     if p.get("diagnose"):
         ctx.progress(0.6, "diagnosing")
+        specs = p.get("specs") or {primary: spec}
         outcome = diagnosis.step(
             ctx,
             spec=spec,
             measurement=channels,
-            model=model,
+            model=answers,
             channels=p.get("channels"),
             candidates=p.get("candidates"),
             shots=shots,
+            setup=primary,
+            setups={k: v for k, v in specs.items() if k != primary},
         )
         if isinstance(outcome, kinds.Spawn):
             return outcome

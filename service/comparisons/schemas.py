@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -21,6 +21,20 @@ Windows = (
 )
 
 
+Setup = Literal["thorax", "free_standing", "filling_block"]
+"""The paper's three set-ups (``solver.validation.scalars.SETUPS``)."""
+EffectKind = Literal["physical", "measurement", "reference_model"]
+
+
+class Candidates(BaseModel):
+    """Diagnosis candidates by name and by kind: those names and every effect of those kinds."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    names: Annotated[list[Text], Field(max_length=64)] | None = None
+    kinds: Annotated[list[EffectKind], Field(min_length=1, max_length=3)] | None = None
+
+
 class ComparisonOptions(BaseModel):
     """What to compare: channels (default: every channel of the measurement), user windows on
     top of the stage windows, the shot of a sequence, and diagnosis."""
@@ -31,12 +45,15 @@ class ComparisonOptions(BaseModel):
     windows: Windows | None = None
     shot: Annotated[int, Field(ge=1, le=20)] = 1
     diagnose: bool = False
-    candidates: Annotated[list[Text], Field(min_length=1, max_length=64)] | None = None
+    candidates: Annotated[list[Text], Field(min_length=1, max_length=64)] | Candidates | None = None
 
 
 class ComparisonIn(ComparisonOptions):
     measurement_id: Text
     spec: JobSpec | None = None
+    specs: Annotated[dict[Setup, JobSpec], Field(min_length=1, max_length=3)] | None = None
+    """One spec per set-up: each is run with the same effects, the scalars of a set-up are
+    compared with its run, and the channels with the first set-up's."""
     job_id: Text | None = None
 
 
@@ -59,3 +76,7 @@ class ComparisonOut(BaseModel):
     conventions: dict[str, Any] | None = None
     # a shot sequence compared as a whole (channels shot<k>.<channel>): its number of shots
     shots: int | None = None
+    # the measurement's scalar results against the model: value, model value, residual, z
+    scalars: list[dict[str, Any]] | None = None
+    # the model run of each set-up compared (set-up -> simulation job id)
+    setups: dict[str, str] | None = None

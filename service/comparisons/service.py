@@ -2,8 +2,10 @@
 its report, draw its plots. The worker side is ``comparisons.kind``.
 
 A comparison with ``spec`` queues one job that spawns the model run as a child simulation and
-continues when it has ended; with ``job_id`` the job reads that succeeded simulation's
-histories. Either way the API process never runs a solve or a comparison.
+continues when it has ended; with ``specs`` (one per set-up) it spawns one run per set-up;
+with ``job_id`` the job reads that succeeded simulation's histories. Either way the API process
+never runs a solve or a comparison. A measurement's scalars of a set-up need that set-up's
+run: a scalar of a set-up the comparison does not run is a 422 at submission.
 """
 
 from __future__ import annotations
@@ -74,6 +76,27 @@ def check_options(session: Session, m: Measurement, opts: ComparisonOptions) -> 
     return opts.model_dump(mode="json")
 
 
+def check_setups(session: Session, m: Measurement, setups: list[str], field: str) -> None:
+    """A 422 naming ``field`` when the measurement has scalars of a set-up not in ``setups``."""
+    from solver.validation.scalars import SETUPS
+
+    for name in measurements.scalar_setups(session, m.id):
+        if name not in setups:
+            raise _field(
+                422,
+                field,
+                f"the measurement has scalars of the set-up '{name}', which this comparison "
+                f"does not run (it runs: {', '.join(setups)}); name one spec per set-up in "
+                f"specs ({', '.join(SETUPS)})",
+            )
+
+
+def setup_of(spec: JobSpec | dict[str, Any]) -> str:
+    from solver.validation.scalars import setup_of_spec
+
+    return setup_of_spec(spec)
+
+
 def insert(
     conn: Connection,
     *,
@@ -83,9 +106,10 @@ def insert(
     spec: dict[str, Any] | None = None,
     spec_digest: str | None = None,
     model_job_id: str | None = None,
+    specs: dict[str, tuple[dict[str, Any], str]] | None = None,
 ) -> str:
     """Queue the comparison job and write its row, in the caller's transaction; returns the
-    comparison id."""
+    comparison id. ``specs``: one ``(spec, hash)`` per set-up (the first is also ``spec``)."""
     comparison_id = queue.new_job_id()
     inserted = queue.insert_job(
         conn,
@@ -97,6 +121,14 @@ def insert(
             "spec": spec,
             "spec_sha256": spec_digest,
             "model_job_id": model_job_id,
+            **(
+                {
+                    "specs": {k: v[0] for k, v in specs.items()},
+                    "specs_sha256": {k: v[1] for k, v in specs.items()},
+                }
+                if specs
+                else {}
+            ),
             **options,
         },
         spec_sha256=spec_digest,
@@ -130,8 +162,13 @@ def submit(
     if done is not None:
         with db.session() as session:
             return describe(session, tenant_id=tenant_id, comparison_id=done)
-    if (body.spec is None) == (body.job_id is None):
-        raise _field(422, "spec", "give either 'spec' (a model to run) or 'job_id' (a run)")
+    given = [x for x in (body.spec, body.specs, body.job_id) if x is not None]
+    if len(given) != 1:
+        raise _field(
+            422,
+            "spec",
+            "give one of 'spec' (a model to run), 'specs' (one per set-up) or 'job_id' (a run)",
+        )
     with db.session() as session:
         m = measurements.get_measurement(
             session, tenant_id=tenant_id, measurement_id=body.measurement_id
@@ -139,8 +176,18 @@ def submit(
         options = check_options(session, m, body)
         options = {k: options[k] for k in ComparisonOptions.model_fields}
         if body.job_id is not None:
-            check_model_job(session, tenant_id=tenant_id, job_id=body.job_id)
-    spec, digest = spec_body(body.spec) if body.spec is not None else (None, None)
+            job = check_model_job(session, tenant_id=tenant_id, job_id=body.job_id)
+            check_setups(session, m, [setup_of(job.payload["spec"])], "job_id")
+        elif body.specs is not None:
+            check_setups(session, m, list(body.specs), "specs")
+        else:
+            assert body.spec is not None
+            check_setups(session, m, [setup_of(body.spec)], "spec")
+    specs = {k: spec_body(v) for k, v in body.specs.items()} if body.specs else None
+    if specs:
+        spec, digest = next(iter(specs.values()))
+    else:
+        spec, digest = spec_body(body.spec) if body.spec is not None else (None, None)
     try:
         with db.write() as conn:
             comparison_id = insert(
@@ -151,6 +198,7 @@ def submit(
                 spec=spec,
                 spec_digest=digest,
                 model_job_id=body.job_id,
+                specs=specs,
             )
             idempotency.record(conn, idem, comparison_id)
     except sa.exc.IntegrityError:  # the same key at the same time: answer as its replay
@@ -219,6 +267,8 @@ def out(c: Comparison, job: Job, report: dict[str, Any] | None) -> ComparisonOut
         stage_windows_us=report.get("stage_windows_us"),
         conventions=report.get("conventions"),
         shots=report.get("shots"),
+        scalars=report.get("scalars"),
+        setups=report.get("setups"),
     )
 
 

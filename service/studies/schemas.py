@@ -9,19 +9,21 @@ from pydantic import BaseModel, ConfigDict, Field
 from solver.spec import EffectUse, JobSpec
 from solver.validation.channelset import MAX_CHANNELS
 
-from ..comparisons.schemas import Windows
+from ..comparisons.schemas import Setup, Windows
 from ..fields import Text
 from ..jobs.schemas import Status
 
 
 class StudyIn(BaseModel):
-    """A measurement and the base spec (revision 0); ``channels``, ``windows`` and ``shot``
-    apply to every revision's comparison."""
+    """A measurement and the base spec (revision 0), or one spec per set-up (``specs``: every
+    revision runs each with the same effects); ``channels``, ``windows`` and ``shot`` apply to
+    every revision's comparison."""
 
     model_config = ConfigDict(extra="forbid")
 
     measurement_id: Text
-    spec: JobSpec
+    spec: JobSpec | None = None
+    specs: Annotated[dict[Setup, JobSpec], Field(min_length=1, max_length=3)] | None = None
     name: Annotated[Text, Field(max_length=200)] | None = None
     channels: Annotated[list[Text], Field(min_length=1, max_length=MAX_CHANNELS)] | None = None
     windows: Windows | None = None
@@ -42,6 +44,9 @@ class RevisionIn(BaseModel):
 class Score(BaseModel):
     nrmse_pct: dict[str, float | None]
     iso18571: dict[str, float | None]
+    # each scalar's z (residual over its sigma) and their sum of squares
+    scalars_z: dict[str, float | None] = Field(default_factory=dict)
+    scalars_chi2: float | None = None
 
 
 class RevisionOut(BaseModel):
@@ -64,12 +69,16 @@ class ErrorHistoryRow(BaseModel):
     note: str | None
     nrmse_pct: dict[str, float | None]
     iso18571: dict[str, float | None]
+    scalars_z: dict[str, float | None] = Field(default_factory=dict)
+    scalars_chi2: float | None = None
 
 
 class ErrorHistory(BaseModel):
-    """The scored revisions in order: per channel NRMSE [%] and ISO/TS 18571 R."""
+    """The scored revisions in order: per channel NRMSE [%] and ISO/TS 18571 R, per scalar
+    its z and all scalars' sum of z squared."""
 
     channels: list[str]
+    scalars: list[str] = Field(default_factory=list)
     rows: list[ErrorHistoryRow]
 
 

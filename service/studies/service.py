@@ -6,6 +6,9 @@ replaced), so every revision is stated against revision 0 and does not depend on
 revisions were made. Each revision is a comparison (``comparisons.service``) of its spec with
 the study's measurement; its score is the comparison's per-channel NRMSE [%] and ISO/TS 18571 R.
 A merged spec that breaks a rule of SPEC.md is a 422 naming the field, and nothing is stored.
+A study over several set-ups (``specs``) keeps the first set-up's spec as its ``spec`` and all
+of them in ``options.specs``; each revision's patch and effects are applied to every set-up's
+spec, and its comparison runs them all. A score also holds each scalar's z and their chi2.
 """
 
 from __future__ import annotations
@@ -59,13 +62,32 @@ def create(
     if done is not None:
         with db.session() as session:
             return describe(session, tenant_id=tenant_id, study_id=done)
+    if (body.spec is None) == (body.specs is None):
+        message = "give either 'spec' or 'specs' (one per set-up)"
+        raise Problem(
+            422,
+            f"spec: {message}",
+            slug="validation-error",
+            errors=[{"field": "spec", "message": message}],
+        )
     with db.session() as session:
         m = measurements.get_measurement(
             session, tenant_id=tenant_id, measurement_id=body.measurement_id
         )
         opts = ComparisonOptions(channels=body.channels, windows=body.windows, shot=body.shot)
         options = comparisons.check_options(session, m, opts)
-    spec, digest = comparisons.spec_body(body.spec)
+        if body.specs is not None:
+            comparisons.check_setups(session, m, list(body.specs), "specs")
+        else:
+            assert body.spec is not None
+            comparisons.check_setups(session, m, [comparisons.setup_of(body.spec)], "spec")
+    specs = {k: comparisons.spec_body(v) for k, v in (body.specs or {}).items()}
+    if specs:
+        spec, digest = next(iter(specs.values()))
+        options = {**options, "specs": {k: v[0] for k, v in specs.items()}}
+    else:
+        assert body.spec is not None
+        spec, digest = comparisons.spec_body(body.spec)
     study_id = queue.new_job_id()
     try:
         _insert_study(db, tenant_id, body, m.id, options, spec, digest, study_id, idem)
@@ -107,9 +129,10 @@ def _insert_study(
             conn,
             tenant_id=tenant_id,
             measurement_id=m_id,
-            options=options,
+            options=_comparison_options(options),
             spec=spec,
             spec_digest=digest,
+            specs=_setup_specs(options, None),
         )
         conn.execute(
             REVISIONS.insert().values(
@@ -124,6 +147,26 @@ def _insert_study(
             )
         )
         idempotency.record(conn, idem, study_id)
+
+
+def _comparison_options(options: dict[str, Any]) -> dict[str, Any]:
+    """The study's options a revision's comparison takes (``specs`` go in its payload)."""
+    return {k: v for k, v in options.items() if k != "specs"}
+
+
+def _setup_specs(
+    options: dict[str, Any], body: RevisionIn | None
+) -> dict[str, tuple[dict[str, Any], str]] | None:
+    """Each set-up's spec of a revision (``body``; None: revision 0) and its hash, or None
+    for a study of one spec."""
+    specs = options.get("specs")
+    if not specs:
+        return None
+    out = {}
+    for name, base in specs.items():
+        spec = parse_spec(base) if body is None else revision_spec(base, body)
+        out[name] = comparisons.spec_body(spec)
+    return out
 
 
 def revision_spec(base: dict[str, Any], body: RevisionIn) -> JobSpec:
@@ -184,6 +227,9 @@ def add_revision(
         with db.session() as session:
             return describe_revision(session, tenant_id=tenant_id, study_id=study.id, n=int(done))
     spec, digest = comparisons.spec_body(revision_spec(study.spec, body))
+    setup_specs = _setup_specs(study.options, body)
+    if setup_specs:
+        spec, digest = next(iter(setup_specs.values()))
     for attempt in range(_INSERT_TRIES):
         try:
             with db.write() as conn:
@@ -196,9 +242,10 @@ def add_revision(
                     conn,
                     tenant_id=tenant_id,
                     measurement_id=study.measurement_id,
-                    options=study.options,
+                    options=_comparison_options(study.options),
                     spec=spec,
                     spec_digest=digest,
+                    specs=setup_specs,
                 )
                 conn.execute(
                     REVISIONS.insert().values(
@@ -231,9 +278,15 @@ def _score(report: dict[str, Any] | None) -> Score | None:
     if report is None:
         return None
     metrics = report.get("metrics") or {}
+    scalars = report.get("scalars") or []
+    z = {e["name"]: e.get("z") for e in scalars}
     return Score(
         nrmse_pct={ch: m.get("nrmse_pct") for ch, m in metrics.items()},
         iso18571={ch: (m.get("iso18571") or {}).get("R") for ch, m in metrics.items()},
+        scalars_z=z,
+        scalars_chi2=(
+            float(sum(v * v for v in z.values())) if z and None not in z.values() else None
+        ),
     )
 
 
@@ -269,14 +322,23 @@ def _revisions(session: Session, study_id: str) -> list[StudyRevision]:
 def error_history(revisions: list[RevisionOut]) -> ErrorHistory:
     """The scored revisions as a table: one row per revision, a column per channel."""
     rows = [
-        ErrorHistoryRow(n=r.n, note=r.note, nrmse_pct=r.score.nrmse_pct, iso18571=r.score.iso18571)
+        ErrorHistoryRow(
+            n=r.n,
+            note=r.note,
+            nrmse_pct=r.score.nrmse_pct,
+            iso18571=r.score.iso18571,
+            scalars_z=r.score.scalars_z,
+            scalars_chi2=r.score.scalars_chi2,
+        )
         for r in revisions
         if r.score is not None
     ]
     channels: list[str] = []
+    scalars: list[str] = []
     for row in rows:
         channels += [ch for ch in row.nrmse_pct if ch not in channels]
-    return ErrorHistory(channels=channels, rows=rows)
+        scalars += [name for name in row.scalars_z if name not in scalars]
+    return ErrorHistory(channels=channels, scalars=scalars, rows=rows)
 
 
 def describe(session: Session, *, tenant_id: int, study_id: str) -> StudyOut:
@@ -319,8 +381,12 @@ def error_history_png(session: Session, *, tenant_id: int, study_id: str) -> byt
     for ch in history.channels:
         values = [row.nrmse_pct.get(ch) for row in history.rows]
         series[ch] = [float("nan") if v is None else float(v) for v in values]
+    z: dict[str, list[float]] = {}
+    for name in history.scalars:
+        found = [row.scalars_z.get(name) for row in history.rows]
+        z[name] = [float("nan") if v is None else float(v) for v in found]
     with comparisons.PLOT_LOCK:
-        return plots.plot_error_history([row.n for row in history.rows], series)
+        return plots.plot_error_history([row.n for row in history.rows], series, z or None)
 
 
 def list_studies(

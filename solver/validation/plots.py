@@ -96,16 +96,35 @@ def plot_channel(
     return _png(fig)
 
 
-def plot_error_history(revisions: list[int], nrmse_pct: dict[str, list[float]]) -> bytes:
-    """PNG of NRMSE per channel against revision number (a study's error history)."""
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for channel, values in nrmse_pct.items():
-        ax.plot(revisions, values, marker="o", label=channel)
-    ax.set_xlabel("revision")
-    ax.set_ylabel("NRMSE [% of test range]")
-    ax.set_xticks(revisions)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+def plot_error_history(
+    revisions: list[int],
+    nrmse_pct: dict[str, list[float]],
+    scalars_z: dict[str, list[float]] | None = None,
+) -> bytes:
+    """PNG of NRMSE per channel against revision number (a study's error history), and each
+    scalar's |z| (residual over sigma) beside it when there are scalars."""
+    panels = [p for p in (nrmse_pct, scalars_z) if p]
+    fig, axes = plt.subplots(1, max(1, len(panels)), figsize=(7 * max(1, len(panels)), 4))
+    axes = list(axes) if len(panels) > 1 else [axes]
+    k = 0
+    if nrmse_pct or not scalars_z:
+        ax = axes[k]
+        k += 1
+        for channel, values in nrmse_pct.items():
+            ax.plot(revisions, values, marker="o", label=channel)
+        ax.set_ylabel("NRMSE [% of test range]")
+    if scalars_z:
+        ax = axes[k]
+        for name, values in scalars_z.items():
+            ax.plot(revisions, [abs(v) for v in values], marker="o", label=name)
+        ax.axhline(2.0, color="0.5", lw=0.8, ls="--")
+        ax.set_ylabel("|z| = |model - value| / sigma")
+    for ax in axes:
+        ax.set_xlabel("revision")
+        ax.set_xticks(revisions)
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
     fig.tight_layout()
     return _png(fig)
 
