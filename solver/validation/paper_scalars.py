@@ -2,8 +2,10 @@
 
 One scalar per row of ``babt paper`` (``solver.outputs.paper_compare.compare_with_paper``,
 whose rows name the set-up, the result pointer, the unit, the paper's value and the band): the
-row's value (the band's middle where the paper states none), its uncertainty from the band read
-as +-2 sigma, and its set-up. The stage-III row is an ``order`` of the onsets of the channels
+row's band read as +-2 sigma (``band``: the value is its middle and sigma a quarter of its
+width, so a model value inside the band is one within 2 sigma, as ``babt paper`` counts a row
+in band; the paper's own value, where the band is not centred on it, is named in ``source``),
+and its set-up. The stage-III row is an ``order`` of the onsets of the channels
 ``paper_compare.STAGE_III_ORDER_CHANNELS`` (``/peaks/<channel>/t_onset_us``) with margin 0;
 its sigma [A] is half the paper's smallest gap between those events (2 us: 46 and 48 us on
 our clock), the gap read as 2 sigma as a band is, so that the order's shortfall is counted on
@@ -49,16 +51,17 @@ def paper_scalars_json(targets: dict[str, Any] | None = None) -> list[dict[str, 
             })  # fmt: skip
             continue
         lo, hi = (float(x) for x in row["band"])
-        value = row["paper_value"] if row["paper_value"] is not None else 0.5 * (lo + hi)
+        notes = [str(row["note"])] if row.get("note") else []
+        if row["paper_value"] is not None:
+            notes.insert(0, f"paper value {row['paper_value']:g} {row['unit']}")
         item = {
             "name": row["quantity"],
             "kind": "pointer",
             "setup": row["setup"],
             "pointer": row["pointer"],
-            "value": float(value),
             "unit": row["unit"],
             "band": [lo, hi],
-            "source": (f"{source}" + (f": {row['note']}" if row.get("note") else ""))[:255],
+            "source": (source + (": " + "; ".join(notes) if notes else ""))[:255],
         }
         out.append(item)
     return out
@@ -75,6 +78,4 @@ def paper_scalars(targets: dict[str, Any] | None = None) -> list[Scalar]:
 
 def paper_scalar_measurement(targets: dict[str, Any] | None = None) -> ChannelSet:
     """The paper's table as a measurement of scalars only (no channels)."""
-    return ChannelSet(
-        source="paper_targets.json", format="scalars", scalars=paper_scalars(targets)
-    )
+    return ChannelSet(source="paper_targets.json", format="scalars", scalars=paper_scalars(targets))
