@@ -7,7 +7,7 @@ from importlib.resources import files
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
-from . import routes_compare, routes_runs, routes_signin, routes_studies
+from . import routes_compare, routes_runs, routes_signin, routes_studies, routes_sweeps
 from .session import SchemeSessions, session_secret
 
 UPLOAD_PATH = routes_compare.UPLOAD_PATH
@@ -20,5 +20,5 @@ def install(app: FastAPI) -> None:
     app.add_middleware(SchemeSessions, secret=session_secret())  # type: ignore[arg-type]
     static = StaticFiles(directory=str(files("service.ui").joinpath("static")))
     app.mount("/ui/static", static, name="ui-static")
-    for module in (routes_signin, routes_runs, routes_compare, routes_studies):
+    for module in (routes_signin, routes_runs, routes_compare, routes_studies, routes_sweeps):
         app.include_router(module.router)

@@ -99,7 +99,7 @@ def attenuation_chain(summary: dict[str, Any]) -> list[dict[str, Any]] | None:
         return None
     rib = peak_mpa("rib.stress")
     stages = [
-        ("Rib cage", "rib.stress", "peak stress", None, "the reference of the chain"),
+        ("Rib cage", "rib.stress", "peak stress", None, "the chain's reference"),
         (
             "Sternum",
             "sternum.back.pressure",

@@ -44,7 +44,9 @@
             var end = (b.end_us === null || b.end_us === undefined) ? xMax : b.end_us;
             var s = Math.max(b.start_us, xMin), e = Math.min(end, xMax);
             if (!(e > s)) { return; }
-            var x0 = u.valToPos(s, "x", true);
+            var x0 = u.valToPos(s, "x", true), x1 = u.valToPos(e, "x", true);
+            var text = b.kind === "stage" ? b.label.replace(/^stage /, "") : b.label;
+            if (ctx.measureText(text).width + 6 * pxr > x1 - x0) { return; }
             var y = u.bbox.top + 2 * pxr;
             if (b.kind === "failure") {
               y += (14 + 13 * (failureRow++ % 3)) * pxr;
@@ -52,7 +54,7 @@
             } else {
               ctx.fillStyle = "#333333";
             }
-            ctx.fillText(b.label, x0 + 3 * pxr, y);
+            ctx.fillText(text, x0 + 3 * pxr, y);
           });
           ctx.restore();
         }]
