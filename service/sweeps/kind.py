@@ -26,20 +26,20 @@ def run(ctx: kinds.JobContext) -> kinds.Outcome:
             for s in solves
         ]
         return kinds.Spawn(children, next_step=1, stage=f"solving {len(children)} designs")
-    children = ctx.children()
-    if len(children) != len(solves):
+    ended = ctx.children()
+    if len(ended) != len(solves):
         raise kinds.PermanentFailure(
-            "sweep_children", f"{len(children)} child jobs for {len(solves)} solves"
+            "sweep_children", f"{len(ended)} child jobs for {len(solves)} solves"
         )
     outputs: list[str] = p["outputs"]
     values: list[list[Any] | None] = []
-    for k, child in enumerate(children):
+    for k, child in enumerate(ended):
         if child["status"] != "succeeded" or child["result_id"] is None:
             values.append(None)
             continue
         summary = ctx.result_summary(int(child["result_id"]))
         values.append([read_pointer(summary, ptr) for ptr in outputs])
-        ctx.progress((k + 1) / len(children), "reading the designs' results")
+        ctx.progress((k + 1) / len(ended), "reading the designs' results")
     succeeded = sum(v is not None for v in values)
     return kinds.Succeeded(
         summary={

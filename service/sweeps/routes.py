@@ -21,7 +21,7 @@ router = APIRouter(prefix="/v1/sweeps", tags=["sweeps"])
 PointerList = Annotated[str | None, Query(max_length=4000), AfterValidator(no_nul)]
 """A comma-separated list of result pointers and axis paths (``max:`` before one maximised)."""
 TABLE_FORMATS = ("json", "csv")
-PNG = {200: {"content": {"image/png": {}}}}
+PNG: dict[int | str, dict[str, Any]] = {200: {"content": {"image/png": {}}}}
 
 
 @router.post("", status_code=202, response_model=SweepOut)
