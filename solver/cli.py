@@ -164,13 +164,54 @@ def paper_command(argv: list[str]) -> int:
     """``babt paper``: the model against the paper's numbers for its three set-ups."""
     from .paper import format_paper_table, paper_table
 
-    _Parser(prog="babt paper", description="Model against the paper, side by side").parse_args(argv)
+    p = _Parser(prog="babt paper", description="Model against the paper, side by side")
+    p.add_argument(
+        "--study",
+        action="store_true",
+        help="diagnose the paper's table and add the recommended effects revision by revision",
+    )
+    p.add_argument("--max-revisions", type=int, default=None, metavar="N")
+    p.add_argument("--workers", type=int, default=1, metavar="N")
+    p.add_argument("--out", metavar="STUDY.json", help="write the study's JSON here")
+    args = p.parse_args(argv)
+    if args.study:
+        return _paper_study(args)
     try:
         rows = paper_table()
     except SolverError as exc:
         return _fail("babt paper: solver failed", exc, 1)
     print(format_paper_table(rows), file=sys.stderr)
     print(json.dumps(rows, indent=2, allow_nan=False))
+    return 0
+
+
+def _paper_study(args: argparse.Namespace) -> int:
+    """``babt paper --study``: the study's progress on stderr, its JSON on stdout or --out."""
+    from .paper_study import MAX_REVISIONS, paper_study
+
+    if args.max_revisions is not None and args.max_revisions < 1:
+        return _fail("babt paper", ValueError("--max-revisions must be at least 1"), 2)
+    try:
+        study = paper_study(
+            max_revisions=args.max_revisions or MAX_REVISIONS,
+            workers=max(1, args.workers),
+            progress=lambda line: print(line, file=sys.stderr, flush=True),
+        )
+    except SolverError as exc:
+        return _fail("babt paper --study: solver failed", exc, 1)
+    text = json.dumps(study, indent=2, allow_nan=False)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    else:
+        print(text)
+    s = study["summary"]
+    needed = s["rows_needing_reference_model_effects"]
+    print(
+        f"baseline {s['baseline_rows_in_band']} of {s['n_rows']} rows in band, final "
+        f"{s['final_rows_in_band']} with {', '.join(s['effects']) or 'no effect'}; rows that "
+        f"needed reference-model effects: {', '.join(needed) or 'none'}",
+        file=sys.stderr,
+    )
     return 0
 
 

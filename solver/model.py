@@ -466,6 +466,55 @@ def apply_measurement_effects(
             effect.transform(hist, params)
 
 
+def _digest_into(h: Any, value: Any) -> None:
+    """Feed a model field into a hash: arrays by dtype, shape and bytes; containers in order."""
+    if isinstance(value, np.ndarray):
+        h.update(f"{value.dtype}{value.shape}".encode())
+        h.update(np.ascontiguousarray(value).tobytes())
+    elif isinstance(value, dict):
+        for k in sorted(value, key=str):
+            h.update(str(k).encode())
+            _digest_into(h, value[k])
+    elif isinstance(value, list | tuple):
+        h.update(f"{type(value).__name__}{len(value)}".encode())
+        for v in value:
+            _digest_into(h, v)
+    elif hasattr(value, "__dict__") and not callable(value):
+        _digest_into(h, vars(value))
+    else:
+        h.update(repr(value).encode())
+
+
+def model_fingerprint(spec: JobSpec) -> str | None:
+    """SHA-256 of what the time loop of a single-shot spec reads, effects applied.
+
+    Two specs with the same fingerprint give the same histories (the loop is deterministic):
+    an effect that changes nothing in a set-up (a tissue effect on the insert alone) leaves
+    that set-up's fingerprint unchanged. The solver settings and the measurement-chain
+    effects are part of it. None for a shot sequence (a shot's model depends on the earlier
+    shots' results).
+    """
+    import hashlib
+
+    from .sequence import new_memory, prepare_shot
+
+    expanded = expand(spec)
+    if expanded.shots:
+        return None
+    shot = expanded.shot_list()[0]
+    effects = [(catalog()[e.name], e.params) for e in expanded.effects]
+    centre = (shot.offset_x_mm * 1e-3, shot.offset_y_mm * 1e-3)
+    model = build_shot(expanded, shot, centre)
+    prepare_shot(model, new_memory(expanded), centre, expanded)
+    apply_physical_effects(model, effects)
+    h = hashlib.sha256()
+    _digest_into(h, {k: v for k, v in vars(model).items() if k != "step_terms"})
+    h.update(expanded.solver.model_dump_json().encode())
+    _digest_into(h, [(e.name, p) for e, p in effects if e.transform is not None])
+    _digest_into(h, [(id(term), params) for term, params in model.step_terms])
+    return h.hexdigest()
+
+
 def warm_up() -> None:
     """Compile or load every kernel: a short thorax run on a coarse mesh."""
     from .spec import parse_spec

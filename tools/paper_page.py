@@ -10,7 +10,9 @@ the presets (``solver/presets``) and the compaction defaults
 (``tools/calibrate.py reach``). The plots (matplotlib) are the BFD histories of the three
 set-ups, the right-lung pressure on the thorax with the paper's Model 2 (Q1 0.1, Q2 0) and the
 sternal acceleration. Paper times on its FE clock are shown on ours (contact at t = 0: FE
-time - 8 us).
+time - 8 us). When ``docs/paper_study.json`` exists (``babt paper --study --out
+docs/paper_study.json``, several minutes), the page adds the study: its error history per set-up
+and per row, the band table at every revision, the rejected recommendations and a plot.
 """
 
 from __future__ import annotations
@@ -264,6 +266,106 @@ def reach_section() -> str:
     return "\n".join(lines)
 
 
+STUDY_FILE = DOCS / "paper_study.json"
+
+
+def _revision_label(rev: dict) -> str:
+    added = rev.get("added")
+    if not added:
+        return "0: baseline"
+    kind = "ref. model" if added["kind"] == "reference_model" else added["kind"]
+    return f"{rev['revision']}: + {added['name']} ({kind})"
+
+
+def plot_study(study: dict) -> None:
+    """Error history: chi-squared per set-up (log) and rows in band, revision by revision."""
+    revs = study["revisions"]
+    x = np.arange(len(revs))
+    fig, ax = plt.subplots(figsize=(8.0, 4.6))
+    palette = {"thorax": "#0072B2", "free_standing": "#E69F00", "filling_block": "#009E73"}
+    for setup, colour in palette.items():
+        y = [max(r["chi2_by_setup"].get(setup, 0.0), 1e-3) for r in revs]
+        ax.semilogy(x, y, "o-", color=colour, label=f"{setup} chi2")
+    ax.semilogy(x, [r["chi2"] for r in revs], "s--", color="black", label="total chi2")
+    ax.set_xticks(x, [_revision_label(r) for r in revs], rotation=20, ha="right", fontsize=8)
+    ax.set_ylabel("chi-squared of the paper's table (sum of z^2)")
+    ax.set_title("The paper as a study: error by revision (each adds the recommended effect)")
+    twin = ax.twinx()
+    twin.step(x, [r["rows_in_band"] for r in revs], where="mid", color="#CC79A7",
+              label="rows in band")  # fmt: skip
+    twin.set_ylim(0, revs[0]["n_rows"] + 0.5)
+    twin.set_ylabel(f"rows in band (of {revs[0]['n_rows']})")
+    lines = ax.get_legend_handles_labels()
+    more = twin.get_legend_handles_labels()
+    ax.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(IMG / "paper_study_error.png", dpi=120)
+    plt.close(fig)
+
+
+def study_section(study: dict) -> str:
+    revs = study["revisions"]
+    s = study["summary"]
+    lines = [
+        "## The paper as a study",
+        "",
+        "`babt paper --study` (`solver/paper_study.py`): the table above as a measurement of "
+        "scalars (each row's band read as +-2 sigma), diagnosed over the three set-ups at once; "
+        "each revision adds the effect the diagnosis recommends, with its fitted parameters, "
+        "while it lowers the table's chi-squared. Reference-model effects stand for the "
+        "reference FE model's numerics and are never written into a preset.",
+        "",
+        f"- Baseline (revision 0): **{s['baseline_rows_in_band']} of {s['n_rows']}** rows in "
+        f"band, chi2 {s['baseline_chi2']:.4g}.",
+        f"- Final (revision {revs[-1]['revision']}): **{s['final_rows_in_band']} of "
+        f"{s['n_rows']}** rows in band, chi2 {s['final_chi2']:.4g}, with "
+        f"{', '.join(f'`{e}`' for e in s['effects']) or 'no effect'}.",
+        "- Rows that needed reference-model effects: "
+        + (", ".join(f"`{q}`" for q in s["rows_needing_reference_model_effects"]) or "none")
+        + ".",
+        f"- Solves: {study['solves']['solved']} run, {study['solves']['reused']} reused (a "
+        "built model identical to one already solved).",
+        "",
+        "| revision | added | kind | parameters | reason | chi2 | thorax | free_standing "
+        "| filling_block | rows in band |",
+        "|---" * 10 + "|",
+    ]
+    for r in revs:
+        a = r.get("added") or {}
+        params = ", ".join(f"{k} {v:.4g}" for k, v in (a.get("params") or {}).items())
+        by = r["chi2_by_setup"]
+        lines.append(
+            f"| {r['revision']} | {('`' + a['name'] + '`') if a else '-'} | {a.get('kind', '-')} "
+            f"| {params or '-'} | {r['reason']} | {r['chi2']:.4g} | {by.get('thorax', 0):.4g} "
+            f"| {by.get('free_standing', 0):.4g} | {by.get('filling_block', 0):.4g} "
+            f"| {r['rows_in_band']} |"
+        )
+    lines += ["", "Each row's value at every revision (a star: inside its band):", ""]
+    head = "| quantity | set-up | paper | band | " + " | ".join(
+        f"rev {r['revision']}" for r in revs
+    )
+    lines += [head + " |", "|---" * (4 + len(revs)) + "|"]
+    for i, row in enumerate(revs[0]["rows"]):
+        cells = []
+        for r in revs:
+            rr = r["rows"][i]
+            cells.append(_fmt(rr["value"]) + (" *" if rr["pass"] else ""))
+        lines.append(
+            f"| `{row['quantity']}` | {row['setup']} | {_fmt(row['paper_value'])} "
+            f"| {_fmt(row['band'])} | " + " | ".join(cells) + " |"
+        )
+    if study["rejected"]:
+        lines += ["", "Recommended but kept out (they did not lower the table's error):", ""]
+        for rj in study["rejected"]:
+            params = ", ".join(f"{k} {v:.4g}" for k, v in rj["params"].items())
+            lines.append(
+                f"- after revision {rj['after_revision']}: `{rj['effect']}` ({rj['kind']}; "
+                f"{params}): chi2 {rj['chi2']:.4g} against {rj['chi2_before']:.4g}"
+            )
+    lines += ["", "![Study error history](img/paper_study_error.png)", ""]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     argparse.ArgumentParser(
         description="Solve the paper's set-ups and write docs/PAPER.md and its plots."
@@ -276,6 +378,9 @@ def main(argv: list[str] | None = None) -> None:
     plot_bfd(results, tg)
     plot_lung(results["thorax"], low_q, tg)
     plot_sternum(results["thorax"], tg)
+    study = json.loads(STUDY_FILE.read_text()) if STUDY_FILE.exists() else None
+    if study is not None:
+        plot_study(study)
     text = "\n".join(
         [
             "# The model against the paper",
@@ -288,6 +393,7 @@ def main(argv: list[str] | None = None) -> None:
             markdown_table(rows),
             "",
             setups_section(tg),
+            *([study_section(study)] if study is not None else []),
             calibration_section(),
             reach_section(),
             "## Curves",

@@ -35,8 +35,12 @@ from solver.validation.diagnosis.synthetic import synthetic_measurement
 pytestmark = pytest.mark.slow
 FIGURES: dict[str, dict] = {}
 # the protocol is on the built-in catalog: an effect plugin installed meanwhile (the plugin
-# test installs one into the shared environment) does not change the candidates
-CANDIDATES = [e.name for e in BUILTIN_EFFECTS]
+# test installs one into the shared environment) does not change the candidates. These data
+# stand for a test (sensors, noise, bandwidth), so the candidates are the physical and
+# measurement-chain effects; the reference-model effects (another FE model's numerics) go
+# through the same protocol on the scalar-only data such a model reports
+# (test_diagnosis_reference_model.py)
+CANDIDATES = [e.name for e in BUILTIN_EFFECTS if e.kind != "reference_model"]
 # every effect, curvature_mismatch included: its fit on the coarse mesh lands below the hidden
 # chest radius (measured: 290 mm for 350), and its interval reaches the hidden value through
 # the parameters' mesh shift (``diagnosis_mesh_bias.fine_gauss_newton_shift``; see its docstring)
