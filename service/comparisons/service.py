@@ -183,11 +183,14 @@ def submit(
         else:
             assert body.spec is not None
             check_setups(session, m, [setup_of(body.spec)], "spec")
-    specs = {k: spec_body(v) for k, v in body.specs.items()} if body.specs else None
-    if specs:
+    specs: dict[str, tuple[dict[str, Any], str]] | None = None
+    spec: dict[str, Any] | None = None
+    digest: str | None = None
+    if body.specs:
+        specs = {str(k): spec_body(v) for k, v in body.specs.items()}
         spec, digest = next(iter(specs.values()))
-    else:
-        spec, digest = spec_body(body.spec) if body.spec is not None else (None, None)
+    elif body.spec is not None:
+        spec, digest = spec_body(body.spec)
     try:
         with db.write() as conn:
             comparison_id = insert(

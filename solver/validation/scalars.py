@@ -495,7 +495,7 @@ def scalars_csv_text(scalars: list[Scalar]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(CSV_COLUMNS)
     for s in scalars:
-        band = s.band or [None, None]
+        band: list[float | None] = list(s.band) if s.band else [None, None]
         w.writerow(
             [s.name, s.kind, s.setup, s.pointer or "", s.channel or "", s.statistic or "",
              " < ".join(e.label for e in s.events), "" if s.value is None else repr(s.value),
@@ -657,4 +657,3 @@ def compare_scalars(
                 "z": e["z"],
             })  # fmt: skip
     return entries, failures
-
