@@ -6,14 +6,14 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.responses import PlainTextResponse
-from pydantic import AfterValidator
+from pydantic import AfterValidator, BaseModel, ConfigDict
 
 from .. import idempotency
 from ..auth import CurrentTenant
 from ..deps import DatabaseDep, ReadSession
 from ..fields import PathId, QueryText, no_nul
 from ..pages import Limit, Page
-from ..problems import Problem
+from ..problems import PROBLEM_JSON, Problem
 from . import service
 from .schemas import ParetoOut, SensitivityOut, SweepIn, SweepOut, SweepSummary
 
@@ -21,7 +21,29 @@ router = APIRouter(prefix="/v1/sweeps", tags=["sweeps"])
 PointerList = Annotated[str | None, Query(max_length=4000), AfterValidator(no_nul)]
 """A comma-separated list of result pointers and axis paths (``max:`` before one maximised)."""
 TABLE_FORMATS = ("json", "csv")
-PNG: dict[int | str, dict[str, Any]] = {200: {"content": {"image/png": {}}}}
+_PROBLEM = {PROBLEM_JSON: {"schema": {"$ref": "#/components/schemas/Problem"}}}
+NOT_READY: dict[int | str, dict[str, Any]] = {
+    409: {
+        "description": "No design has succeeded yet (`/problems/result-not-ready`).",
+        "content": _PROBLEM,
+    }
+}
+PNG: dict[int | str, dict[str, Any]] = {200: {"content": {"image/png": {}}}, **NOT_READY}
+TABLE: dict[int | str, dict[str, Any]] = {
+    200: {"content": {"text/csv": {"schema": {"type": "string"}}}},
+    406: {
+        "description": "A `format` other than json or csv (`/problems/not-acceptable`).",
+        "content": _PROBLEM,
+    },
+}
+SENSITIVITY: dict[int | str, dict[str, Any]] = {
+    409: {
+        "description": "Not a sobol design (`/problems/not-a-sobol-design`), designs that have "
+        "not ended (`/problems/result-not-ready`), or designs without a number for the output "
+        "(`/problems/incomplete-design`, `designs`).",
+        "content": _PROBLEM,
+    }
+}
 
 
 @router.post("", status_code=202, response_model=SweepOut)
@@ -55,11 +77,7 @@ def list_sweeps(
     return Page[SweepSummary](items=items, next_cursor=next_cursor)
 
 
-@router.get(
-    "/{sweep_id}",
-    response_model=SweepOut,
-    responses={200: {"content": {"text/csv": {}}}},
-)
+@router.get("/{sweep_id}", response_model=SweepOut, responses=TABLE)
 def get_sweep(
     sweep_id: PathId, tenant: CurrentTenant, session: ReadSession, format: QueryText = "json"
 ) -> Any:
@@ -81,7 +99,7 @@ def get_sweep(
     return service.describe(session, tenant_id=tenant.id, sweep_id=sweep_id)
 
 
-@router.get("/{sweep_id}/pareto", response_model=ParetoOut)
+@router.get("/{sweep_id}/pareto", response_model=ParetoOut, responses=NOT_READY)
 def get_pareto(
     sweep_id: PathId, tenant: CurrentTenant, session: ReadSession, objectives: PointerList = None
 ) -> Any:
@@ -89,7 +107,7 @@ def get_pareto(
     return service.pareto(session, tenant_id=tenant.id, sweep_id=sweep_id, objectives=objectives)
 
 
-@router.get("/{sweep_id}/sensitivity", response_model=SensitivityOut)
+@router.get("/{sweep_id}/sensitivity", response_model=SensitivityOut, responses=SENSITIVITY)
 def get_sensitivity(
     sweep_id: PathId, tenant: CurrentTenant, session: ReadSession, output: PointerList = None
 ) -> Any:
@@ -116,9 +134,17 @@ def get_pareto_png(
     return Response(png, media_type="image/png")
 
 
+class CancelIn(BaseModel):
+    """The body of a cancel: an empty JSON object (or none, with a JSON Content-Type)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
 @router.post("/{sweep_id}/cancel", response_model=SweepOut)
-def cancel_sweep(sweep_id: PathId, tenant: CurrentTenant, db: DatabaseDep) -> SweepOut:
-    """Cancel the sweep's job and its children still queued or running."""
+def cancel_sweep(
+    sweep_id: PathId, tenant: CurrentTenant, db: DatabaseDep, body: CancelIn | None = None
+) -> SweepOut:
+    """Cancel the sweep's job and its children still queued or running (body ``{}``)."""
     return service.cancel(db, tenant_id=tenant.id, sweep_id=sweep_id)
 
 
