@@ -5,9 +5,12 @@ difference) over the comparison (``compare`` builds the comparison report of API
 ``metrics``: RMSE, NRMSE, peak errors, ``iso18571``, Sprague & Geers; ``localize`` finds the
 failing windows; ``plots`` draws it) over ``io/`` (readers: the measurement CSV of FORMATS.md,
 ISO-MME folders and zips, LS-DYNA nodout/elout/binout; ``read_measurement`` detects the
-format) over the shared ``channelset`` and ``errors``. Signals (SAE J211 CFC filters, a common
-grid, trigger-offset and noise estimates) are ``solver.signal``. No HTTP or database code
-lives here.
+format) over the shared ``channelset`` and ``errors``. ``scalars`` holds a measurement's scalar
+results (result pointers, channel statistics, onset orders: their forms, model values and
+residuals), which the comparison and the diagnosis read beside the channels;
+``paper_scalars`` builds the paper's table as such a measurement. Signals (SAE J211 CFC
+filters, a common grid, trigger-offset and noise estimates) are ``solver.signal``. No HTTP or
+database code lives here.
 """
 
 from ..signal.filters import cfc_filter, minus_3db_frequency_hz
@@ -22,6 +25,8 @@ from .io.readers import detect_format, read_measurement
 from .iso18571 import iso18571
 from .localize import localize
 from .metrics import curve_metrics, nrmse_pct, rmse, sprague_geers
+from .paper_scalars import paper_scalar_measurement, paper_scalars_json
+from .scalars import Scalar, SetupRun, parse_scalars_csv, parse_scalars_json
 
 __all__ = [
     "MAX_CHANNELS",
@@ -32,6 +37,8 @@ __all__ = [
     "ChannelSet",
     "ComparisonError",
     "MeasurementError",
+    "Scalar",
+    "SetupRun",
     "cfc_filter",
     "compare",
     "curve_metrics",
@@ -42,6 +49,10 @@ __all__ = [
     "make_channel",
     "minus_3db_frequency_hz",
     "nrmse_pct",
+    "paper_scalar_measurement",
+    "paper_scalars_json",
+    "parse_scalars_csv",
+    "parse_scalars_json",
     "prepare_channel",
     "read_binout",
     "read_elout",
