@@ -1,7 +1,8 @@
 """The job queue in the database: claim, heartbeat, fenced writes, retries, cancel, children.
 
 Claim is one statement on both dialects, ``UPDATE jobs ... WHERE id IN (SELECT id ... ORDER BY id
-LIMIT n FOR UPDATE SKIP LOCKED) RETURNING ...``; SQLite drops the ``FOR UPDATE`` and runs it
+LIMIT n FOR UPDATE SKIP LOCKED) RETURNING ...`` (the queued and the lease-expired jobs looked up
+apart, each by the ``(status, id)`` index, and the lowest ids of both taken); SQLite drops the ``FOR UPDATE`` and runs it
 under ``BEGIN IMMEDIATE`` (one writer). A claimed job carries ``lease_until``; an expired lease
 makes it claimable again. Every write a worker makes about a job it holds is fenced with
 ``worker_id = :me AND attempts = :n AND status = 'running'``, so a worker whose lease was taken
@@ -150,15 +151,25 @@ def claim(
     limit: int = 1,
 ) -> list[Claim]:
     """Atomically take up to ``limit`` claimable jobs of ``kinds``: queued, or running with an
-    expired lease and retries left."""
+    expired lease and retries left, lowest ids first.
+
+    The two kinds of claimable job are looked up apart, each ``status = ...`` by the
+    ``(status, id)`` index in id order, then the lowest ``limit`` ids of both are taken: one
+    look with ``status = 'queued' OR ...`` would be planned as a walk along the primary key
+    that reads every finished job below the first queued one (a claim's cost growing with the
+    table's history)."""
     now = utcnow()
-    claimable = (
+    branches = [
         sa.select(JOBS.c.id)
-        .where(_claimable(now, kinds, max_attempts))
+        .where(state, *_claimable_rest(kinds, max_attempts))
         .order_by(JOBS.c.id)
         .limit(limit)
         .with_for_update(skip_locked=True)
-    )
+        .subquery()
+        for state in _claimable_states(now)
+    ]
+    candidates = sa.union_all(*(sa.select(b.c.id) for b in branches)).subquery()
+    claimable = sa.select(candidates.c.id).order_by(candidates.c.id).limit(limit)
     stmt = (
         JOBS.update()
         .where(JOBS.c.id.in_(claimable))
@@ -182,22 +193,28 @@ def claim(
     ]
 
 
-def _claimable(now: Any, kinds: Sequence[str], max_attempts: int) -> Any:
-    return sa.and_(
-        sa.or_(
-            JOBS.c.status == QUEUED,
-            sa.and_(JOBS.c.status == RUNNING, JOBS.c.lease_until < now),
-        ),
-        JOBS.c.kind.in_(list(kinds)),
-        (JOBS.c.attempts - JOBS.c.retry_base) < max_attempts,
-    )
+def _claimable_states(now: Any) -> list[Any]:
+    """Queued, or running with an expired lease: each one ``status`` of the index."""
+    return [
+        JOBS.c.status == QUEUED,
+        sa.and_(JOBS.c.status == RUNNING, JOBS.c.lease_until < now),
+    ]
+
+
+def _claimable_rest(kinds: Sequence[str], max_attempts: int) -> list[Any]:
+    return [JOBS.c.kind.in_(list(kinds)), (JOBS.c.attempts - JOBS.c.retry_base) < max_attempts]
 
 
 def has_claimable(db: Database, *, kinds: Sequence[str], max_attempts: int) -> bool:
-    """A read-only look for work, so idle workers poll without taking SQLite's write lock."""
+    """A read-only look for work, so idle workers poll without taking SQLite's write lock
+    (each state looked up by the ``(status, id)`` index, as in ``claim``)."""
+    rest = _claimable_rest(kinds, max_attempts)
     with db.read() as conn:
-        query = sa.select(JOBS.c.id).where(_claimable(utcnow(), kinds, max_attempts)).limit(1)
-        return conn.execute(query).first() is not None
+        for state in _claimable_states(utcnow()):
+            query = sa.select(JOBS.c.id).where(state, *rest).order_by(JOBS.c.id).limit(1)
+            if conn.execute(query).first() is not None:
+                return True
+    return False
 
 
 def heartbeat(
