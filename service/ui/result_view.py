@@ -112,14 +112,14 @@ def attenuation_chain(summary: dict[str, Any]) -> list[dict[str, Any]] | None:
             "right_lung.stress",
             "peak stress",
             att.get("right_lung_stress_attenuation_pct"),
-            "attenuated from the rib cage",
+            "stress attenuation",
         ),
         (
             "Heart",
             "heart.stress",
             "peak stress",
             att.get("heart_stress_attenuation_pct"),
-            "attenuated from the rib cage",
+            "stress attenuation",
         ),
     ]
     out = []

@@ -175,14 +175,20 @@ def _plots(session: Any, tenant_id: int, report: Any) -> list[dict[str, Any]]:
     ]
 
 
+def _mean_reduction_pct(item: dict[str, Any]) -> float:
+    values = [v for v in (item.get("error_reduction_pct") or {}).values() if v is not None]
+    return sum(values) / len(values) if values else 0.0
+
+
 def recommendation(diagnosis: dict[str, Any] | None) -> dict[str, Any] | None:
-    """The effect a diagnosis ranks first among those fitted with parameters (a plausible one
-    before one that is not), to add as a study's next revision."""
+    """The effect to add as a study's next revision: among those the diagnosis fitted with
+    parameters, a plausible one first, then the one that lowers the error most on average;
+    None when none lowers it."""
     ranked = [r for r in (diagnosis or {}).get("ranking") or [] if r.get("params") is not None]
-    if not ranked:
+    helpful = [r for r in ranked if r.get("plausible") or _mean_reduction_pct(r) > 0]
+    if not helpful:
         return None
-    plausible = [r for r in ranked if r.get("plausible")]
-    return (plausible or ranked)[0]
+    return max(helpful, key=lambda r: (bool(r.get("plausible")), _mean_reduction_pct(r)))
 
 
 @router.get("/comparisons/{comparison_id}", response_class=HTMLResponse)

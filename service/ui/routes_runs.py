@@ -77,6 +77,7 @@ def jobs_page(
         "jobs.html",
         user=user,
         jobs=[JobOut.of(j) for j in items],
+        settings={j.id: run_form.solver_note(spec_of(j)) for j in items},
         next_cursor=next_cursor,
         status=status,
     )

@@ -37,7 +37,8 @@ def effects_label(effects: list[dict[str, Any]]) -> str:
     parts = []
     for e in effects:
         params = ", ".join(f"{k}={v:.3g}" for k, v in (e.get("params") or {}).items())
-        parts.append(f"{e.get('name')}({params})" if params else str(e.get("name")))
+        name = e.get("name", e.get("effect"))  # a revision's effect, or a ranking's item
+        parts.append(f"{name}({params})" if params else str(name))
     return " + ".join(parts)
 
 

@@ -104,6 +104,18 @@ def from_spec(spec: dict[str, Any]) -> RunForm:
     return RunForm(values=values, effects=effects)
 
 
+def solver_note(spec: dict[str, Any] | None) -> str:
+    """The solver settings of a spec that differ from the defaults (``t_end 200 us, mesh
+    scale 2``): what tells a shortened run from the full one in the job list."""
+    solver = (spec or {}).get("solver") or {}
+    notes = []
+    if solver.get("t_end_us", SOLVER_DEFAULTS["t_end_us"]) != SOLVER_DEFAULTS["t_end_us"]:
+        notes.append(f"t_end {_shown(solver['t_end_us'])} us")
+    if solver.get("mesh_scale", SOLVER_DEFAULTS["mesh_scale"]) != SOLVER_DEFAULTS["mesh_scale"]:
+        notes.append(f"mesh scale {_shown(solver['mesh_scale'])}")
+    return ", ".join(notes)
+
+
 def _shown(value: Any) -> str:
     return f"{value:g}" if isinstance(value, int | float) else str(value)
 

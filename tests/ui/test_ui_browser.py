@@ -5,9 +5,10 @@ Sign in; submit the paper's case from the Run form and watch it finish; see the 
 curves and verdict and the run report; submit a short run; upload a measurement by drag and
 drop; compare the short run with it and diagnose; start a study from the comparison, add the
 effect the diagnosis recommends as the next revision, and see the error fall. The measurement
-is the service tests' (``tests/service/test_studies_e2e.py``). A screenshot of each page is
-saved in the test's output folder (printed). Chromium is ``/usr/bin/chromium`` (``.ci/run``
-installs Debian's package when it is missing); without it the test fails, it does not skip.
+is made from the short run as the service's diagnosis test makes one (a channel scaled by 1.2,
+``measurement_from_run``). A screenshot of each page is saved in the test's output folder or
+``BABT_UI_SCREENSHOTS`` (printed). Chromium is ``/usr/bin/chromium`` (``.ci/run`` installs
+Debian's package when it is missing); without it the test fails, it does not skip.
 """
 
 from __future__ import annotations
@@ -24,8 +25,7 @@ from typing import Any
 
 import httpx
 import pytest
-from svc_helpers import ROOT, worker_env
-from test_studies_e2e import measurement_csv
+from svc_helpers import ROOT, auth, worker_env
 
 from service.db import Database
 from service.settings import Settings
@@ -36,6 +36,7 @@ pytestmark = pytest.mark.slow  # a real service, worker processes, real solves, 
 CHROMIUM = "/usr/bin/chromium"
 READY_S = 240
 RUN_S = 300
+GAUGE_GAIN = 1.2
 
 
 def _free_port() -> int:
@@ -106,10 +107,47 @@ def browser_page(tmp_path: Path) -> Iterator[Any]:
 
 
 def _shots(tmp_path: Path) -> Path:
-    folder = tmp_path / "screenshots"
-    folder.mkdir(exist_ok=True)
+    """The screenshots' folder: ``BABT_UI_SCREENSHOTS`` when set, else the test's own."""
+    folder = Path(os.environ.get("BABT_UI_SCREENSHOTS") or tmp_path / "screenshots")
+    folder.mkdir(parents=True, exist_ok=True)
     print(f"\nscreenshots of the pages: {folder}")
     return folder
+
+
+def measurement_from_run(base: str, key: str, job_id: str) -> str:
+    """A measurement CSV made from a run's own histories as the service's diagnosis test makes
+    one (``test_comparisons_e2e.test_diagnosis_fans_out_as_child_jobs``: a channel of the run
+    scaled by 1.2): the BFD as run and the right-lung pressure 1.2 times the run's, what a
+    gauge reading 20 % high would record; so the pressure gauge's gain is the missing effect."""
+    r = httpx.get(
+        f"{base}/v1/jobs/{job_id}/histories",
+        params={"channels": "bfd,right_lung.pressure"},
+        headers=auth(key),
+        timeout=30,
+    )
+    assert r.status_code == 200, r.text
+    hist = r.json()
+    bfd, p = hist["channels"]["bfd"]["values"], hist["channels"]["right_lung.pressure"]["values"]
+    rows = [
+        f"{t:.9e},{b:.9e},{GAUGE_GAIN * q:.9e}"
+        for t, b, q in zip(hist["time_s"], bfd, p, strict=True)
+    ]
+    head = [
+        "# sigma bfd 5e-05",
+        "# sigma right_lung.pressure 2000",
+        "time_s,bfd [m],right_lung.pressure [Pa]",
+    ]
+    return "\n".join([*head, *rows]) + "\n"
+
+
+def _wait_scored(page: Any) -> None:
+    """Until the study page stops refreshing itself (no revision queued or running)."""
+    deadline = time.monotonic() + RUN_S
+    while page.locator("[data-refresh-seconds]").count():
+        assert time.monotonic() < deadline, "the study's revisions were not scored in time"
+        page.wait_for_timeout(1000)
+        if page.locator("[data-refresh-seconds]").count():
+            page.reload()
 
 
 def _nrmse_row(page: Any, n: int) -> list[float]:
@@ -169,17 +207,18 @@ def test_engineer_pages_in_chromium(
     page.screenshot(path=str(shots / "05_jobs.png"), full_page=True)
 
     # Upload the measurement by dropping it on the drop zone.
+    text = measurement_from_run(base, service["key"], short_job)
     page.goto(f"{base}/ui/compare")
     transfer = page.evaluate_handle(
-        """(text) => { const dt = new DataTransfer();
-             dt.items.add(new File([text], "b1_test.csv", {type: "text/csv"})); return dt; }""",
-        measurement_csv(),
+        """(text) => { const dt = new DataTransfer(); const type = {type: "text/csv"};
+             dt.items.add(new File([text], "b1_gauge_high.csv", type)); return dt; }""",
+        text,
     )
     page.dispatch_event("#drop-zone", "drop", {"dataTransfer": transfer})
-    assert page.locator(".drop-file").inner_text() == "b1_test.csv"
+    assert page.locator(".drop-file").inner_text() == "b1_gauge_high.csv"
     page.get_by_role("button", name="Upload").click()
     page.wait_for_url(re.compile(r".*/ui/compare\?measurement=.+"))
-    assert "b1_test.csv" in page.locator("#measurement_id").inner_text()
+    assert "b1_gauge_high.csv" in page.locator("#measurement_id").inner_text()
 
     # Compare the short run with it, with a diagnosis over two candidates.
     page.locator("#job_id").select_option(short_job)
@@ -200,13 +239,12 @@ def test_engineer_pages_in_chromium(
     page.wait_for_url(re.compile(r".*/ui/studies/[0-9a-f-]+\?diagnosis=.+"))
     add = page.get_by_role("button", name=re.compile(r"^Add .+ as revision 1$"))
     add.wait_for(timeout=RUN_S * 1000)
+    _wait_scored(page)
+    assert "sensor_interface" in add.inner_text()
     page.screenshot(path=str(shots / "08_study_rev0.png"), full_page=True)
     add.click()
     page.wait_for_url(re.compile(r".*/ui/studies/.+"))
-    deadline = time.monotonic() + RUN_S
-    while page.locator("[data-refresh-seconds]").count() and time.monotonic() < deadline:
-        page.wait_for_timeout(1000)
-        page.reload()
+    _wait_scored(page)
     rows = page.locator("table").last.locator("tbody tr")
     assert rows.count() == 2 and "succeeded" in rows.nth(1).inner_text(), rows.nth(1).inner_text()
     before, after = _nrmse_row(page, 0), _nrmse_row(page, 1)

@@ -322,3 +322,68 @@ def test_a_result_page_and_its_report(
     # once a measurement is stored, the comparison form offers the succeeded run
     r = c.post("/ui/measurements", data={"csrf_token": token}, files={"file": ("m.csv", TINY_CSV)})
     assert r.status_code == 200 and f'<option value="{job_id}"' in r.text
+
+
+@pytest.mark.slow  # four solves in this process
+def test_a_sweep_page_shows_its_table_and_front(
+    new_client: Any, make_tenant: Any, db: Any, settings: Any
+) -> None:
+    from svc_helpers import SHORT_SPEC
+
+    c = new_client()
+    _, key = make_tenant()
+    sign_in(c, key)
+    axes = [
+        {"path": "armor.layers[1].thickness_mm", "values": [10, 14]},
+        {"path": "projectile.velocity_m_s", "values": [700, 900]},
+    ]
+    body = {"spec": SHORT_SPEC, "axes": axes, "design": {"kind": "grid"}, "name": "thickness"}
+    r = c.post("/v1/sweeps", json=body, headers=auth(key))
+    assert r.status_code == 202, r.text
+    sweep_id = r.json()["id"]
+    waiting = c.get(f"/ui/sweeps/{sweep_id}")
+    assert waiting.status_code == 200 and "no succeeded design yet" in waiting.text
+    worker = Worker(settings, db)
+    while worker.run_once():
+        pass
+    listing = c.get("/ui/sweeps").text
+    assert "thickness" in listing and "4 / 4" in listing
+    html = c.get(f"/ui/sweeps/{sweep_id}").text
+    api = c.get(f"/v1/sweeps/{sweep_id}/pareto", headers=auth(key)).json()
+    front = sorted(row["design"] for row in api["front"])
+    assert f"designs {', '.join(str(d) for d in front)}." in html
+    assert html.count("(on the front)</title>") == len(front)
+    assert html.count("<circle ") == 4 - len(front)
+    table = html[html.index('id="table"') :]
+    assert table.count("<tr>") == 1 + 4 and "armor.layers[1].thickness_mm [mm]" in table
+    assert "Sobol" not in html  # a grid has no sensitivity indices
+    bad = c.get(f"/ui/sweeps/{sweep_id}", params={"objectives": "/bfd/nope"})
+    assert bad.status_code == 200 and "neither an output of the sweep" in bad.text
+
+
+def test_the_recommended_effect_is_the_one_that_lowers_the_error() -> None:
+    from service.ui.routes_compare import recommendation
+
+    off = {
+        "effect": "armor_body_gap",
+        "params": {"gap_mm": 0.0},
+        "plausible": False,
+        "error_reduction_pct": {"bfd": 0.0, "right_lung.pressure": 0.0},
+    }
+    gain = {
+        "effect": "sensor_interface",
+        "params": {"gain": 1.2, "lag_us": 0.0},
+        "plausible": False,
+        "error_reduction_pct": {"bfd": 0.0, "right_lung.pressure": 99.0},
+    }
+    unfitted = {
+        "effect": "trauma_pad",
+        "params": None,
+        "plausible": False,
+        "error_reduction_pct": {},
+    }
+    assert recommendation({"ranking": [off, gain, unfitted]}) is gain
+    assert recommendation({"ranking": [off, unfitted]}) is None
+    plausible = {**off, "effect": "edge_support", "plausible": True}
+    assert recommendation({"ranking": [gain, plausible]}) is plausible
+    assert recommendation(None) is None
