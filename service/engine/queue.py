@@ -2,12 +2,12 @@
 
 Claim is one statement on both dialects, ``UPDATE jobs ... WHERE id IN (SELECT id ... ORDER BY id
 LIMIT n FOR UPDATE SKIP LOCKED) RETURNING ...`` (the queued and the lease-expired jobs looked up
-apart, each by the ``(status, id)`` index, and the lowest ids of both taken); SQLite drops the ``FOR UPDATE`` and runs it
-under ``BEGIN IMMEDIATE`` (one writer). A claimed job carries ``lease_until``; an expired lease
-makes it claimable again. Every write a worker makes about a job it holds is fenced with
-``worker_id = :me AND attempts = :n AND status = 'running'``, so a worker whose lease was taken
-over (or whose job was cancelled) changes nothing. Times are naive UTC from the worker's clock;
-hosts are assumed synchronised (NTP) to well within a lease.
+apart, each by the ``(status, id)`` index, and the lowest ids of both taken); SQLite drops the
+``FOR UPDATE`` and runs it under ``BEGIN IMMEDIATE`` (one writer). A claimed job carries
+``lease_until``; an expired lease makes it claimable again. Every write a worker makes about a
+job it holds is fenced with ``worker_id = :me AND attempts = :n AND status = 'running'``, so a
+worker whose lease was taken over (or whose job was cancelled) changes nothing. Times are naive
+UTC from the worker's clock; hosts are assumed synchronised (NTP) to well within a lease.
 """
 
 from __future__ import annotations
