@@ -42,8 +42,11 @@ def pareto_svg(
     if len(objectives) < 2:
         return None
     xn, yn = objectives[0]["pointer"], objectives[1]["pointer"]
-    pts = [(r.design, _value(r, xn), _value(r, yn)) for r in rows if r.status == "succeeded"]
-    pts = [(d, x, y) for d, x, y in pts if x is not None and y is not None]
+    pts: list[tuple[int, float, float]] = []
+    for r in rows:
+        x, y = _value(r, xn), _value(r, yn)
+        if r.status == "succeeded" and x is not None and y is not None:
+            pts.append((r.design, x, y))
     if not pts:
         return None
     xs, ys = [p[1] for p in pts], [p[2] for p in pts]

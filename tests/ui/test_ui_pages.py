@@ -376,7 +376,7 @@ def test_the_recommended_effect_is_the_one_that_lowers_the_error() -> None:
         "plausible": False,
         "error_reduction_pct": {"bfd": 0.0, "right_lung.pressure": 99.0},
     }
-    unfitted = {
+    unfitted: dict[str, Any] = {
         "effect": "trauma_pad",
         "params": None,
         "plausible": False,
