@@ -114,6 +114,12 @@ def check_path(path: str) -> tuple[list[Segment], bool]:
             return segments, True
         if annotation is str:
             return segments, False
+        if typing.get_origin(annotation) is typing.Literal:  # a few allowed values
+            choices = typing.get_args(annotation)
+            if all(isinstance(c, int | float) and not isinstance(c, bool) for c in choices):
+                return segments, True
+            if all(isinstance(c, str) for c in choices):
+                return segments, False
         raise PathError(f"'{path}' is not a number or text field (a map or list is not an axis)")
     raise PathError(f"'{path}' names nothing")  # unreachable: the loop returns or raises
 

@@ -475,3 +475,22 @@ def test_list_pages_and_the_idempotency_key(client: Any, tenant: Any) -> None:
     assert client.delete(f"/v1/sweeps/{first.json()['id']}", headers=h).status_code == 204
     r = client.post("/v1/sweeps", json=GRID, headers={**h, "Idempotency-Key": "k1"})
     assert r.status_code == 202 and r.json()["id"] != first.json()["id"]
+
+
+def test_text_and_choice_axes(client: Any, tenant: Any) -> None:
+    cfc = "impact_site.vc_filter_cfc"
+    body = sweep_body(
+        [
+            {"path": cfc, "values": [60, 600]},
+            {"path": "armor.layers[1].material", "values": ["uhmwpe"]},
+        ],
+        {"kind": "grid"},
+    )
+    s = post(client, tenant[1], body)
+    assert [r["inputs"][cfc] for r in s["rows"]] == [60, 600] and s["solves"] == 2
+    bad = sweep_body([{"path": cfc, "values": [60, 61]}], {"kind": "grid"})
+    p = problem(client.post("/v1/sweeps", json=bad, headers=auth(tenant[1])), 422)
+    assert p["errors"][0]["field"] == "axes[0]" and p["design"] == 1
+    flag = sweep_body([{"path": "solver.convergence_check", "values": [1]}], {"kind": "grid"})
+    p = problem(client.post("/v1/sweeps", json=flag, headers=auth(tenant[1])), 422)
+    assert p["errors"][0]["field"] == "axes[0].path"
