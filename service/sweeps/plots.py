@@ -79,7 +79,8 @@ def pareto_front(
     front: list[tuple[float, float]],
     title: str,
 ) -> bytes:
-    """Every considered design on (x, y), the non-dominated ones marked and joined."""
+    """Every considered design on (x, y), the non-dominated ones marked and joined; ``x`` and
+    ``y`` are the axes' labels."""
     fig = Figure(figsize=(6.4, 4.8), layout="constrained")
     ax = fig.subplots()
     if considered:
@@ -88,8 +89,8 @@ def pareto_front(
     if front:
         fx, fy = zip(*sorted(front), strict=True)
         ax.plot(fx, fy, "o-", color="C3", ms=6, label="non-dominated")
-    ax.set_xlabel(label(x))
-    ax.set_ylabel(label(y))
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)

@@ -176,7 +176,7 @@ def scatter_png(session: Session, *, tenant_id: int, sweep_id: str, outputs: str
         chosen = numeric[:MAX_SCATTER_OUTPUTS]
     analysis.require_success(sweep, rows)
     inputs = analysis.numeric_axes(sweep)
-    title = f"sweep {sweep.name or sweep.id}: {len(rows)} designs"
+    title = f"{sweep.name or 'sweep ' + sweep.id[:8]}: {len(rows)} designs"
     return plots.scatter_matrix(inputs, chosen, rows, title)
 
 
@@ -188,14 +188,22 @@ def pareto_png(session: Session, *, tenant_id: int, sweep_id: str, objectives: s
     if len(chosen) < 2:
         raise field_problem("objectives", "the plot needs two objectives (x and y)")
     considered, front = analysis.front(sweep, rows, chosen)
-    (x, _), (y, _) = chosen[0], chosen[1]
+    (x, x_sense), (y, y_sense) = chosen[0], chosen[1]
 
     def xy(r: dict[str, Any]) -> tuple[float, float]:
         return float(analysis.objective_value(r, x)), float(analysis.objective_value(r, y))
 
-    senses = ", ".join(f"{s} {n}" for n, s in chosen)
-    title = f"sweep {sweep.name or sweep.id}: non-dominated on {senses}"
-    return plots.pareto_front(x, y, [xy(r) for r in considered], [xy(r) for r in front], title)
+    title = (
+        f"{sweep.name or 'sweep ' + sweep.id[:8]}: {len(front)} of {len(considered)} designs "
+        f"non-dominated on {len(chosen)} objectives"
+    )
+    return plots.pareto_front(
+        f"{plots.label(x)}, {x_sense}imised",
+        f"{plots.label(y)}, {y_sense}imised",
+        [xy(r) for r in considered],
+        [xy(r) for r in front],
+        title,
+    )
 
 
 def cancel(db: Database, *, tenant_id: int, sweep_id: str) -> SweepOut:
