@@ -155,4 +155,5 @@ def error_history_plot(history: Any, labels: dict[int, str]) -> dict[str, Any]:
         ],
         "bands": [],
         "points": True,
+        "x_pad": 0.5,
     }

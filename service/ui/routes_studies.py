@@ -95,7 +95,11 @@ def study_page(
     """Revisions, scores and the error history; with ``diagnosis`` (a comparison id), its
     ranking and a button that adds the recommended effect as the next revision."""
     study = studies.describe(session, tenant_id=user.tenant.id, study_id=study_id)
-    labels = {r.n: f"{r.n}: {effects_label(r.effects)}" for r in study.revisions}
+    # the plot's ticks name each revision's effects; the table beside it gives their values
+    labels = {
+        r.n: f"{r.n}: " + (" + ".join(str(e.get("name")) for e in r.effects) or "no effects")
+        for r in study.revisions
+    }
     diag = None
     if diagnosis:
         diag = comparisons.describe(session, tenant_id=user.tenant.id, comparison_id=diagnosis)
@@ -106,6 +110,12 @@ def study_page(
                 slug="validation-error",
                 errors=[{"field": "diagnosis", "message": "not of this study's measurement"}],
             )
+    recommended = recommendation(diag.diagnosis) if diag else None
+    already = recommended is not None and any(
+        {"name": recommended["effect"], "params": recommended["params"]}
+        in [{"name": e.get("name"), "params": e.get("params")} for e in r.effects]
+        for r in study.revisions
+    )
     return page(
         request,
         "study.html",
@@ -116,7 +126,8 @@ def study_page(
         if study.error_history.rows
         else None,
         diag=diag,
-        recommended=recommendation(diag.diagnosis) if diag else None,
+        recommended=recommended,
+        already=already,
         effects_label=effects_label,
     )
 

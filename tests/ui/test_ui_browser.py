@@ -140,6 +140,18 @@ def measurement_from_run(base: str, key: str, job_id: str) -> str:
     return "\n".join([*head, *rows]) + "\n"
 
 
+UNLABELLED = """() => [...document.querySelectorAll(
+    'input:not([type="hidden"]), select, textarea')].filter(e => e.labels.length === 0)
+    .map(e => e.name || e.id)"""
+
+
+def _accessible(page: Any) -> None:
+    """Every control has a label, and the first Tab reaches the skip link."""
+    assert page.evaluate(UNLABELLED) == [], "controls without a label"
+    page.keyboard.press("Tab")
+    assert page.evaluate("document.activeElement.className") == "skip"
+
+
 def _wait_scored(page: Any) -> None:
     """Until the study page stops refreshing itself (no revision queued or running)."""
     deadline = time.monotonic() + RUN_S
@@ -176,6 +188,7 @@ def test_engineer_pages_in_chromium(
     # Run: the form starts as the paper's case; submit it and watch it finish.
     page.goto(f"{base}/ui/run")
     assert page.get_by_label("Velocity [m/s]").input_value() == "872.1"
+    _accessible(page)
     page.screenshot(path=str(shots / "02_run.png"), full_page=True)
     page.get_by_role("button", name="Submit the run").click()
     page.wait_for_url(re.compile(r".*/ui/jobs/[0-9a-f-]+$"))
@@ -209,6 +222,7 @@ def test_engineer_pages_in_chromium(
     # Upload the measurement by dropping it on the drop zone.
     text = measurement_from_run(base, service["key"], short_job)
     page.goto(f"{base}/ui/compare")
+    _accessible(page)
     transfer = page.evaluate_handle(
         """(text) => { const dt = new DataTransfer(); const type = {type: "text/csv"};
              dt.items.add(new File([text], "b1_gauge_high.csv", type)); return dt; }""",
@@ -244,6 +258,7 @@ def test_engineer_pages_in_chromium(
     page.screenshot(path=str(shots / "08_study_rev0.png"), full_page=True)
     add.click()
     page.wait_for_url(re.compile(r".*/ui/studies/.+"))
+    assert page.locator("h1").inner_text().startswith("Study"), page.content()[:2000]
     _wait_scored(page)
     rows = page.locator("table").last.locator("tbody tr")
     assert rows.count() == 2 and "succeeded" in rows.nth(1).inner_text(), rows.nth(1).inner_text()

@@ -97,6 +97,11 @@
     if (xLabels) {
       opts.axes[0].splits = function () { return spec.x_us; };
     }
+    if (spec.x_pad) {
+      var lo = Math.min.apply(null, spec.x_us) - spec.x_pad;
+      var hi = Math.max.apply(null, spec.x_us) + spec.x_pad;
+      opts.scales.x.range = function () { return [lo, hi]; };
+    }
     var data = [spec.x_us].concat(spec.series.map(function (s) { return s.values; }));
     holder.innerHTML = "";
     /* global uPlot */
