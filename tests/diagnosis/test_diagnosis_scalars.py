@@ -12,14 +12,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from solver import simulate
 from solver.spec import parse_spec, spec_sha256, with_effects
 from solver.validation.channelset import ChannelSet
 from solver.validation.diagnosis.diagnose import diagnose
-from solver.validation.scalars import lookup, parse_scalars_json
+from solver.validation.diagnosis.synthetic import synthetic_scalars
 
 pytestmark = pytest.mark.slow
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -55,21 +54,13 @@ def solve(s):
 
 
 def scalar_measurement(effects, seed: int) -> ChannelSet:
-    truth = solve(spec(0.5, effects)).summary
-    rng = np.random.default_rng(seed)
-    rows = []
-    for pointer, rel in REPORTED.items():
-        value = float(lookup(truth, pointer))
-        sigma = rel * abs(value)
-        rows.append({
-            "name": pointer.strip("/").replace("/", "_"),
-            "setup": "thorax",
-            "pointer": pointer,
-            "value": value + sigma * float(rng.standard_normal()),
-            "sigma": sigma,
-            "source": "the model at mesh_scale 0.5" + (" with a hidden effect" if effects else ""),
-        })  # fmt: skip
-    return ChannelSet(source="report", format="json", scalars=parse_scalars_json(rows))
+    truth = solve(spec(0.5, effects))
+    source = "the model at mesh_scale 0.5" + (" with a hidden effect" if effects else "")
+    targets = [
+        {"name": p.strip("/").replace("/", "_"), "setup": "thorax", "pointer": p, "rel_sigma": rel}
+        for p, rel in REPORTED.items()
+    ]
+    return synthetic_scalars({"thorax": truth}, targets, seed=seed, source=source)
 
 
 def test_a_hidden_effect_is_found_from_scalars_alone():

@@ -303,3 +303,27 @@ def test_the_paper_table_as_scalars(paper_runs) -> None:
         elif row["value"] is not None and "tangled" not in row["note"]:
             assert e["model_value"] == pytest.approx(row["value"])
             assert (abs(e["z"]) <= 2.0) == bool(row["pass"]), (e, row)
+
+
+def test_synthetic_scalars_read_the_runs_with_stated_noise(paper_runs) -> None:
+    from solver.validation.diagnosis.synthetic import synthetic_scalars
+
+    runs = {k: v["result"] for k, v in paper_runs.items()}
+    targets = [
+        {"name": "bfd", "setup": "free_standing", "pointer": "/bfd/peak_mm", "rel_sigma": 0.02},
+        {"name": "onset", "setup": "thorax", "channel": "heart.pressure",
+         "statistic": "t_onset_us", "unit": "ms", "sigma": 0.001},
+        {**ORDER, "name": "order"},
+    ]  # fmt: skip
+    m = synthetic_scalars(runs, targets, seed=3)
+    bfd, onset, order = m.scalars
+    truth = runs["free_standing"].summary["bfd"]["peak_mm"]
+    assert bfd.sigma == pytest.approx(0.02 * truth) and bfd.unit == "mm"
+    assert abs(bfd.value - truth) < 5 * bfd.sigma and bfd.value != truth
+    t_on = runs["thorax"].summary["peaks"]["heart.pressure"]["t_onset_us"] * 1e-3
+    assert onset.sigma == 0.001 and abs(onset.value - t_on) < 0.005
+    assert order.kind == "order" and order.value == 0.0 and order.sigma == 2.0
+    assert synthetic_scalars(runs, targets, seed=3).scalars[0].value == bfd.value  # seeded
+    with pytest.raises(ValueError, match="no /bfd/indentation_mm"):
+        synthetic_scalars(runs, [{"setup": "thorax", "pointer": "/bfd/indentation_mm",
+                                  "rel_sigma": 0.1}])  # fmt: skip

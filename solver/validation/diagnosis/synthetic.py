@@ -7,6 +7,9 @@ the same filter, with the file's ``sigma`` the standard deviation of that filter
 filtered over a record longer by ``NOISE_PAD`` samples at each end and then cut, as a recorder
 running before and after the event gives: filtering only the event's samples would leave the
 raw (unfiltered) noise at the two end samples, where the J211 end padding pins the output.
+
+``synthetic_scalars`` does the same for a measurement of numbers (``..scalars``): each
+scalar's value read from its set-up's run, plus Gaussian noise of the sigma it states.
 """
 
 from __future__ import annotations
@@ -15,9 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from ...result import Histories
+from ...result import Histories, Result
 from ...signal.filters import cfc_filter
 from ..channelset import ChannelSet, make_channel
+from ..scalars import SetupRun, model_value_si, parse_scalar
 
 DIAGNOSTIC_CHANNELS = ("bfd", "right_lung.pressure", "heart.pressure", "sternum.accel")
 # sensor bandwidth of each channel [A]: DIC frame rate for BFD; PVDF gauges; a 15 kHz
@@ -90,3 +94,39 @@ def synthetic_sequence_measurement(
     """One synthetic measurement per shot of a sequence (``synthetic_measurement`` of each;
     shot k's noise drawn with seed ``seed + k - 1``, so no two shots share a realisation)."""
     return [synthetic_measurement(h, seed=seed + k, **kwargs) for k, h in enumerate(hists)]
+
+
+def synthetic_scalars(
+    runs: dict[str, Result | SetupRun],
+    targets: list[dict[str, Any]],
+    *,
+    seed: int = 0,
+    source: str = "synthetic",
+) -> ChannelSet:
+    """A scalar-only measurement read from model runs (one per set-up, a ``Result`` or a
+    ``scalars.SetupRun``). ``targets``: scalars in the JSON form of FORMATS.md without
+    ``value`` and ``sigma``, each with ``rel_sigma`` (its standard deviation as a fraction of
+    the value read) or ``sigma`` (in its unit); the value is the run's plus noise of that sigma
+    (seeded). An order's value is 0 (the margin asked), with the sigma given."""
+    rng = np.random.default_rng(seed)
+    scalars = []
+    for i, t in enumerate(targets):
+        item = {k: v for k, v in t.items() if k != "rel_sigma"}
+        item.setdefault("name", f"scalar{i}")
+        item.setdefault("source", source)
+        probe = parse_scalar({**item, "value": 0.0, "sigma": item.get("sigma", 1.0)},
+                             f"targets[{i}]", file=source)  # fmt: skip
+        run = runs[probe.setup]
+        if isinstance(run, Result):
+            run = SetupRun(run.summary, run.histories[0])
+        if probe.kind == "order":
+            scalars.append(parse_scalar({**item, "value": 0.0}, f"targets[{i}]", file=source))
+            continue
+        v_si = model_value_si(probe, run)
+        if v_si is None:
+            raise ValueError(f"targets[{i}]: the run of {probe.setup} has no {probe.target}")
+        value = v_si / probe.factor
+        sigma = float(t["sigma"]) if "sigma" in t else float(t["rel_sigma"]) * abs(value)
+        item.update(value=value + sigma * float(rng.standard_normal()), sigma=sigma)
+        scalars.append(parse_scalar(item, f"targets[{i}]", file=source))
+    return ChannelSet(source=source, format="synthetic", scalars=scalars)
