@@ -12,7 +12,8 @@ server; user ``postgres``, trust auth); a fresh database is made for the run and
   each job one claim, one run and one fenced completion. Every job must end ``succeeded`` with
   ``attempts == 1``, one result and exactly one line in the run log (no double claim).
 - Claim statement alone: ``queue.claim`` called in a loop by N processes on a queue of
-  ``--jobs`` jobs, nothing run or completed: claims per second of the statement itself.
+  ``--jobs`` jobs, nothing run or completed: jobs claimed per second by the statement itself,
+  one job a claim (what a worker does) and ``--batch`` jobs a claim (what batching would give).
 - Solver: ``--sims`` copies of the paper's case (examples/paper_b1.json) as ``simulation`` jobs,
   workers warmed up first, result reuse off; simulations per second.
 
@@ -328,7 +329,10 @@ while time.time() < go:
     time.sleep(0.001)
 t0 = time.perf_counter()
 while True:
-    got = queue.claim(db, worker_id=me, kinds=[sys.argv[2]], lease_seconds=60, max_attempts=3)
+    got = queue.claim(
+        db, worker_id=me, kinds=[sys.argv[2]], lease_seconds=60, max_attempts=3,
+        limit=int(sys.argv[3]),
+    )
     if not got:
         break
     claims += len(got)
@@ -336,8 +340,11 @@ print(claims, time.perf_counter() - t0, flush=True)
 """
 
 
-def claim_only(url: str, n: int, tenant_id: int, jobs: int, logdir: Path) -> dict[str, Any]:
-    """N processes call ``queue.claim`` until the queue is empty; claims/s of the statement."""
+def claim_only(
+    url: str, n: int, tenant_id: int, jobs: int, logdir: Path, batch: int = 1
+) -> dict[str, Any]:
+    """N processes call ``queue.claim(limit=batch)`` until the queue is empty; jobs claimed
+    per second by the statement alone."""
     import sqlalchemy as sa
 
     reset(url)
@@ -345,7 +352,7 @@ def claim_only(url: str, n: int, tenant_id: int, jobs: int, logdir: Path) -> dic
     go = time.time() + 3.0 + 0.3 * n  # every process imported and connected before the start
     procs = [
         subprocess.Popen(
-            [sys.executable, "-c", CLAIM_MAIN, str(go), NOOP],
+            [sys.executable, "-c", CLAIM_MAIN, str(go), NOOP, str(batch)],
             cwd=ROOT,
             env=worker_env(url),
             stdout=subprocess.PIPE,
@@ -446,6 +453,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--workers", default="1,2,4,8,16", help="worker counts, comma-separated")
     p.add_argument("--jobs", type=int, default=3000, help="no-op jobs per round")
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--batch", type=int, default=16, help="jobs a claim takes, second series")
     p.add_argument("--sims", type=int, default=6, help="paper-case simulations per round")
     p.add_argument("--solver-workers", default="1,2")
     p.add_argument("--solver-repeats", type=int, default=1)
@@ -469,11 +477,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             pg_ms = statistics.median(c[1] for c in cpu_ms)
             rows.append(("  CPU per job: workers", n, worker_ms, "ms"))
             rows.append(("  CPU per job: PostgreSQL backends", n, pg_ms, "ms"))
-        for n in counts:
-            rates = [
-                claim_only(url, n, tenant_id, args.jobs, tmp)["rate"] for _ in range(args.repeats)
-            ]
-            rows.append(("claim statement alone", n, statistics.median(rates), "claims/s"))
+        for batch in (1, args.batch):
+            for n in counts:
+                rates = [
+                    claim_only(url, n, tenant_id, args.jobs, tmp, batch)["rate"]
+                    for _ in range(args.repeats)
+                ]
+                what = f"claim statement alone, {batch} job(s) a claim"
+                rows.append((what, n, statistics.median(rates), "jobs claimed/s"))
         for n in solver_counts:
             rates = solver_rates(url, n, tenant_id, args.sims, args.solver_repeats, tmp)
             rows.append(("paper-case simulations", n, statistics.median(rates), "sims/s"))

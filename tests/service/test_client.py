@@ -339,11 +339,47 @@ def test_sweep_through_the_client(service: Service) -> None:
     assert (frame["status"] == "succeeded").all()
     for row in done.rows:
         assert frame.loc[row.design, "/bfd/peak_mm"] == row.outputs["/bfd/peak_mm"]
-    # the thicker backing weighs more: both designs are on the (mass, BFD) front only if it
-    # also deforms less; the front is never empty and holds only the sweep's designs
-    assert frame["/armor/areal_density_kg_m2"].is_monotonic_increasing
+    assert frame["/armor/areal_density_kg_m2"].is_monotonic_increasing  # the thicker backing
     assert 1 <= len(front.front) <= 2 and front.designs_considered == 2
     assert [o.pointer for o in front.objectives] == outputs
     assert csv.count("\n") >= 3 and backing in csv
     assert scatter.startswith(b"\x89PNG") and pareto_png.startswith(b"\x89PNG")
     assert not_sobol.value.type == "/problems/not-a-sobol-design"
+
+
+def _dominates(a: list[float], b: list[float]) -> bool:
+    return all(x <= y for x, y in zip(a, b, strict=True)) and a != b
+
+
+def test_sweep_backing_example(service: Service, tmp_path: Path) -> None:
+    """examples/sweep_backing.py at 4 designs of a short, coarse case: its Pareto set is the
+    non-dominated set of the sweep's table, and both plots are written."""
+    env = {**service.env, "BABT_API_KEY": service.key}
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "sweep_backing.py"), "--designs", "4",
+         "--t-end-us", "200", "--mesh-scale", "2", "--url", service.url,
+         "--out", str(tmp_path / "plots")],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    sweep_id = lines[0].split()[1].rstrip(":")
+    assert "4 designs" in lines[0]
+    header = next(i for i, line in enumerate(lines) if line.split()[:2] == ["design", "backing_mm"])
+    rows = lines[header + 1 : next(i for i, line in enumerate(lines) if line.startswith("wrote"))]
+    printed = sorted(int(line.split()[0]) for line in rows)
+    with Client(service.url, service.key) as babt:
+        sweep = babt.sweep(sweep_id)
+    assert sweep.status == "succeeded" and sweep.designs_total == 4
+    objectives = ["/armor/areal_density_kg_m2", "/bfd/peak_mm", "/vc_local/risk/p_ais4_plus"]
+    points = {
+        r.design: [float(r.outputs[p]) for p in objectives]
+        for r in sweep.rows
+        if r.status == "succeeded" and all(r.outputs.get(p) is not None for p in objectives)
+    }
+    front = sorted(
+        d for d, v in points.items() if not any(_dominates(w, v) for w in points.values())
+    )
+    assert printed == front and front
+    for name in ("scatter.png", "pareto.png"):
+        assert (tmp_path / "plots" / name).read_bytes().startswith(b"\x89PNG")
