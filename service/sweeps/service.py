@@ -227,7 +227,8 @@ def list_sweeps(
     """The tenant's sweeps, newest first, without their tables; a page at a time."""
     query = sa.select(Sweep).where(Sweep.tenant_id == tenant_id)
     found, next_cursor = pages.page(session, query, Sweep.id, limit=limit, cursor=cursor)
-    items = [SweepSummary(**_summary(s, table_mod.state(session, s))) for s in found]
+    found_states = table_mod.states(session, found)
+    items = [SweepSummary(**_summary(s, found_states[s.id])) for s in found]
     return items, next_cursor
 
 

@@ -62,6 +62,25 @@ def state(session: Session, sweep: Sweep) -> State:
     return State(job, [Child(r.id, r.status, r.result_id, r.error) for r in rows])
 
 
+def states(session: Session, sweeps: list[Sweep]) -> dict[str, State]:
+    """``state`` of each sweep, in two queries (for a page of the list)."""
+    if not sweeps:
+        return {}
+    jobs = {
+        j.id: j
+        for j in session.scalars(sa.select(Job).where(Job.id.in_([s.job_id for s in sweeps])))
+    }
+    children: dict[str, list[Child]] = {j: [] for j in jobs}
+    rows = session.execute(
+        sa.select(Job.parent_id, Job.id, Job.status, Job.result_id, Job.error)
+        .where(Job.parent_id.in_(list(jobs)))
+        .order_by(Job.id)
+    ).all()
+    for r in rows:
+        children[r.parent_id].append(Child(r.id, r.status, r.result_id, r.error))
+    return {s.id: State(jobs[s.job_id], children[s.job_id]) for s in sweeps}
+
+
 def counts(sweep: Sweep, st: State) -> tuple[int, int]:
     """(designs done, designs failed): a design is done when its solve has ended."""
     ended = [st.solve_status(k)[0] for k in range(len(sweep.solves))]

@@ -434,6 +434,8 @@ def test_cancel_cancels_the_children_and_delete_removes_the_sweep(
     assert client.post(f"/v1/sweeps/{s['id']}/cancel", json={}, headers=h).json()["status"] == (
         "cancelled"
     )
+    (item,) = client.get("/v1/sweeps", headers=h).json()["items"]
+    assert (item["status"], item["designs_done"], item["designs_failed"]) == ("cancelled", 8, 0)
     assert client.delete(f"/v1/sweeps/{s['id']}", headers=h).status_code == 204
     problem(client.get(f"/v1/sweeps/{s['id']}", headers=h), 404)
     problem(client.delete(f"/v1/sweeps/{s['id']}", headers=h), 404)
