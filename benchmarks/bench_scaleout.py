@@ -422,8 +422,18 @@ def noop_rates(
     return rates
 
 
+def stored_bytes(url: str) -> int:
+    import sqlalchemy as sa
+
+    engine = sa.create_engine(url)
+    with engine.connect() as conn:
+        size = conn.exec_driver_sql("SELECT coalesce(sum(length(data)), 0) FROM histories").scalar()
+    engine.dispose()
+    return int(size or 0)
+
+
 def solver_rates(
-    url: str, n: int, tenant_id: int, sims: int, repeats: int, tmp: Path
+    url: str, n: int, tenant_id: int, sims: int, repeats: int, tmp: Path, stored_kb: list[float]
 ) -> list[float]:
     spec = json.loads((ROOT / "examples" / "paper_b1.json").read_text())
     workers = Workers(n, url, tmp / f"solvers{n}.log", BABT_WARM_UP="true")
@@ -437,8 +447,10 @@ def solver_rates(
             if done["succeeded"] != sims or done["reclaimed"]:
                 raise AssertionError(f"solver run {r}: {done}")
             rates.append(sims / done["span_s"])
+            stored_kb.append(stored_bytes(url) / sims / 1024)
             print(
-                f"  {n:2d} solver workers, run {r + 1}: {rates[-1]:.3f} simulations/s",
+                f"  {n:2d} solver workers, run {r + 1}: {rates[-1]:.3f} simulations/s, "
+                f"{stored_kb[-1]:.0f} kB of histories stored per simulation",
                 file=sys.stderr,
                 flush=True,
             )
@@ -486,8 +498,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 what = f"claim statement alone, {batch} job(s) a claim"
                 rows.append((what, n, statistics.median(rates), "jobs claimed/s"))
         for n in solver_counts:
-            rates = solver_rates(url, n, tenant_id, args.sims, args.solver_repeats, tmp)
+            stored_kb: list[float] = []
+            rates = solver_rates(url, n, tenant_id, args.sims, args.solver_repeats, tmp, stored_kb)
             rows.append(("paper-case simulations", n, statistics.median(rates), "sims/s"))
+            rows.append(
+                ("  histories stored per simulation", n, statistics.median(stored_kb), "kB")
+            )
 
     print(f"| measure | workers | median | unit |  ({args.jobs} jobs, {args.repeats} runs)")
     print("|---|---|---|---|")

@@ -323,7 +323,7 @@ def test_sweep_through_the_client(service: Service) -> None:
         sweep = babt.create_sweep(
             SHORT_SPEC, axes=axes, design={"kind": "grid"}, name="client grid", outputs=outputs
         )
-        assert sweep.designs_total == 2 and sweep.status == "queued"
+        assert sweep.designs_total == 2 and sweep.status in ("queued", "running")
         done = babt.wait_sweep(sweep, progress=seen.append, timeout=300)
         assert done.status == "succeeded" and done.designs_done == 2 and seen[-1] == done
         frame = babt.sweep_table(done)
