@@ -25,7 +25,7 @@ from typing import Any
 
 import httpx
 import pytest
-from svc_helpers import ROOT, auth, worker_env
+from svc_helpers import ROOT, SHORT_SPEC, auth, worker_env
 
 from service.db import Database
 from service.settings import Settings
@@ -153,10 +153,10 @@ def _accessible(page: Any) -> None:
 
 
 def _wait_scored(page: Any) -> None:
-    """Until the study page stops refreshing itself (no revision queued or running)."""
+    """Until the page stops refreshing itself (nothing of it queued or running)."""
     deadline = time.monotonic() + RUN_S
     while page.locator("[data-refresh-seconds]").count():
-        assert time.monotonic() < deadline, "the study's revisions were not scored in time"
+        assert time.monotonic() < deadline, "the page's work did not end in time"
         page.wait_for_timeout(1000)
         if page.locator("[data-refresh-seconds]").count():
             page.reload()
@@ -268,5 +268,24 @@ def test_engineer_pages_in_chromium(
     assert sum(after) < sum(before), (before, after)
     page.locator('.plot-holder[data-drawn="true"]').first.wait_for()
     page.screenshot(path=str(shots / "09_study_rev1.png"), full_page=True)
+
+    # A sweep (made through the API: the pages show sweeps): its table, front and Sobol' bars.
+    body = {
+        "name": "back layer and velocity",
+        "spec": SHORT_SPEC,
+        "axes": [
+            {"path": "armor.layers[1].thickness_mm", "range": {"min": 8, "max": 16}},
+            {"path": "projectile.velocity_m_s", "range": {"min": 800, "max": 950}},
+        ],
+        "design": {"kind": "sobol", "n": 4, "seed": 1},
+        "outputs": ["/bfd/peak_mm", "/vc_local/vc_max_m_s"],
+    }
+    r = httpx.post(f"{base}/v1/sweeps", json=body, headers=auth(service["key"]), timeout=30)
+    assert r.status_code == 202, r.text
+    page.goto(f"{base}/ui/sweeps/{r.json()['id']}")
+    _wait_scored(page)
+    assert page.locator("#pareto ~ svg path").count() >= 1  # the front's diamonds
+    assert page.locator("#sensitivity ~ svg rect").count() == 4  # S1 and ST per axis
+    page.screenshot(path=str(shots / "10_sweep.png"), full_page=True)
     print(f"browser test took {time.monotonic() - started:.0f} s")
     os.sync()
