@@ -8,8 +8,9 @@ server; user ``postgres``, trust auth); a fresh database is made for the run and
 - Queue capacity: a no-op job kind (``bench.noop``, registered by this module when a worker
   imports it through ``BABT_KIND_MODULES=bench_scaleout``) that appends its job id to a log and
   returns a tiny summary. For each worker count, ``--jobs`` jobs are queued in one transaction
-  while the workers poll; jobs per second is ``jobs / (last finished_at - first started_at)``,
-  each job one claim, one run and one fenced completion. Every job must end ``succeeded`` with
+  while the workers poll; the figure is the median over the round's whole seconds of the jobs
+  claimed in that second (``started_at``), each job one claim, one run and one fenced
+  completion (the round's mean, ``jobs / (last finished_at - first started_at)``, on stderr). Every job must end ``succeeded`` with
   ``attempts == 1``, one result and exactly one line in the run log (no double claim).
 - Claim statement alone: ``queue.claim`` called in a loop by N processes on a queue of
   ``--jobs`` jobs, nothing run or completed: jobs claimed per second by the statement itself,
@@ -283,16 +284,30 @@ def wait_done(url: str, n: int, timeout_s: float) -> dict[str, Any]:
                 "'succeeded'), count(*) FILTER (WHERE attempts <> 1), count(DISTINCT worker_id), "
                 "(SELECT count(*) FROM results) FROM jobs"
             ).one()
+            claimed_at = [r[0] for r in conn.exec_driver_sql("SELECT started_at FROM jobs")]
     finally:
         engine.dispose()
     first, last, succeeded, reclaimed, workers, results = row
     return {
         "span_s": (last - first).total_seconds(),
+        "median_per_s": median_per_second(claimed_at),
         "succeeded": succeeded,
         "reclaimed": reclaimed,
         "workers_used": workers,
         "results": results,
     }
+
+
+def median_per_second(times: Sequence[Any]) -> float:
+    """The median of the claims made in each whole second of a round (its first and last
+    seconds, partly idle, left out); the round's mean when it lasted under three seconds."""
+    t0 = min(times)
+    per_s = Counter(int((t - t0).total_seconds()) for t in times)
+    full = [per_s.get(k, 0) for k in range(1, max(per_s))]
+    if len(full) < 2:
+        span = max((t - t0).total_seconds() for t in times) or 1e-9
+        return len(times) / span
+    return float(statistics.median(full))
 
 
 def check_once(log: Path, n: int, done: dict[str, Any]) -> None:
@@ -407,11 +422,12 @@ def noop_rates(
             done = wait_done(url, jobs, timeout_s=600)
             cpu1 = cpu_s(pids), cpu_s(backends)
             check_once(log, jobs, done)
-            rates.append(jobs / done["span_s"])
+            rates.append(done["median_per_s"])
             per_job = [1e3 * (b - a) / jobs for a, b in zip(cpu0, cpu1, strict=True)]
             cpu_ms.append(per_job)
             print(
-                f"  {n:2d} workers, run {r + 1}: {rates[-1]:7.1f} jobs/s "
+                f"  {n:2d} workers, run {r + 1}: {jobs / done['span_s']:7.1f} jobs/s over the run, "
+                f"median {rates[-1]:.0f} claims in a second "
                 f"({done['workers_used']} workers took jobs; CPU per job: workers "
                 f"{per_job[0]:.2f} ms, PostgreSQL {per_job[1]:.2f} ms)",
                 file=sys.stderr,
@@ -464,7 +480,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--pg", default=PG_ADMIN, help="an admin URL of the PostgreSQL server")
     p.add_argument("--workers", default="1,2,4,8,16", help="worker counts, comma-separated")
     p.add_argument("--jobs", type=int, default=3000, help="no-op jobs per round")
-    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--repeats", type=int, default=1, help="no-op rounds per worker count")
+    p.add_argument("--claim-repeats", type=int, default=3, help="claim-alone rounds")
     p.add_argument("--batch", type=int, default=16, help="jobs a claim takes, second series")
     p.add_argument("--sims", type=int, default=6, help="paper-case simulations per round")
     p.add_argument("--solver-workers", default="1,2")
@@ -482,9 +499,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for n in counts:
             cpu_ms: list[list[float]] = []
             rates = noop_rates(url, n, tenant_id, args.jobs, args.repeats, tmp, cpu_ms)
-            rows.append(
-                ("no-op jobs (claim, run, complete)", n, statistics.median(rates), "jobs/s")
-            )
+            what = "no-op jobs (claim, run, complete), median claims in a second"
+            rows.append((what, n, statistics.median(rates), "jobs/s"))
             worker_ms = statistics.median(c[0] for c in cpu_ms)
             pg_ms = statistics.median(c[1] for c in cpu_ms)
             rows.append(("  CPU per job: workers", n, worker_ms, "ms"))
@@ -493,7 +509,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             for n in counts:
                 rates = [
                     claim_only(url, n, tenant_id, args.jobs, tmp, batch)["rate"]
-                    for _ in range(args.repeats)
+                    for _ in range(args.claim_repeats)
                 ]
                 what = f"claim statement alone, {batch} job(s) a claim"
                 rows.append((what, n, statistics.median(rates), "jobs claimed/s"))
@@ -505,7 +521,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 ("  histories stored per simulation", n, statistics.median(stored_kb), "kB")
             )
 
-    print(f"| measure | workers | median | unit |  ({args.jobs} jobs, {args.repeats} runs)")
+    print(
+        f"| measure ({args.jobs} jobs a round; no-op {args.repeats}, claim alone "
+        f"{args.claim_repeats} rounds) | workers | median | unit |"
+    )
     print("|---|---|---|---|")
     for what, n, rate, unit in rows:
         print(f"| {what} | {n} | {rate:.3g} | {unit} |")
