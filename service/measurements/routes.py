@@ -177,9 +177,7 @@ async def _from_multipart(request: Request, tenant_id: int, db: Any) -> Measurem
             if done is not None:
                 return _described(db, tenant_id, done)
             if file is not None:
-                channels = service.read_upload(
-                    file, filename=filename, mapping=mapping, format=fmt
-                )
+                channels = service.read_upload(file, filename=filename, mapping=mapping, format=fmt)
             else:
                 channels = ChannelSet(source=filename, format="scalars")
             if scalars_part is not None:

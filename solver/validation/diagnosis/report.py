@@ -447,9 +447,7 @@ def _verdict(significant, best, tie, unexplained) -> str:
     if not best["plausible"]:
         text += "; its fitted parameters are pinned at a bound of their range (implausible)"
     if unexplained:
-        text += "; a residual remains unexplained on " + ", ".join(
-            _unexplained_names(unexplained)
-        )
+        text += "; a residual remains unexplained on " + ", ".join(_unexplained_names(unexplained))
     return text
 
 
