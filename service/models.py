@@ -10,4 +10,5 @@ def load_all_models() -> None:
     from .idempotency import IdempotencyKey as _keys  # noqa: F401
     from .measurements import models as _measurements  # noqa: F401
     from .studies import models as _studies  # noqa: F401
+    from .sweeps import models as _sweeps  # noqa: F401
     from .tenants import models as _tenants  # noqa: F401
