@@ -69,7 +69,8 @@ def test_revision_0_and_a_patched_revision(
     body = client.get(f"/v1/studies/{study}", headers=auth(key)).json()
     (rev0,) = body["revisions"]
     assert rev0["n"] == 0 and rev0["status"] == "queued" and rev0["score"] is None
-    assert body["spec"] == SHORT and body["error_history"] == {"channels": [], "scalars": [], "rows": []}
+    assert body["spec"] == SHORT
+    assert body["error_history"] == {"channels": [], "scalars": [], "rows": []}
     problem(client.get(f"/v1/studies/{study}/error-history.png", headers=auth(key)), 409)
 
     # The paper's rib-cage variant (Models 3-4) and a Q1/Q2 change as one merge patch.
