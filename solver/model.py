@@ -404,7 +404,14 @@ def simulate(
         for channel, values in hist.channels.items():
             if not np.all(np.isfinite(values)):
                 raise SolverError("nonfinite", f"channel {channel} holds NaN or Inf")
-        summary = shot_summary(model, raw, hist, expanded.impact_site.preset)
+        summary = shot_summary(
+            model,
+            raw,
+            hist,
+            expanded.impact_site.preset,
+            armor_layers=[layer.model_dump() for layer in expanded.armor.layers],
+            velocity_m_s=shot.velocity_m_s,
+        )
         if sequence:
             summary["shot"] = {"index": k + 1, "velocity_m_s": shot.velocity_m_s, **carry}
         finish_shot(model, raw, memory, centre)

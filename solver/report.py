@@ -88,9 +88,16 @@ def mesh_quality_summary(model: ShotModel, raw: dict[str, Any]) -> dict[str, Any
 
 
 def shot_summary(
-    model: ShotModel, raw: dict[str, Any], hist: Histories, site_preset: str
+    model: ShotModel,
+    raw: dict[str, Any],
+    hist: Histories,
+    site_preset: str,
+    *,
+    armor_layers: list[dict[str, Any]] | None = None,
+    velocity_m_s: float | None = None,
 ) -> dict[str, Any]:
-    """RESULT.md's summary for one shot (provenance is added by the caller)."""
+    """RESULT.md's summary for one shot (provenance is added by the caller); ``armor_layers``
+    (the spec's layers) and the shot's ``velocity_m_s`` give ``/armor`` and ``/envelope``."""
     samples = None
     if model.vc_reading is not None and raw["vc_samples"]["t_s"].size:
         v = raw["vc_samples"]
@@ -101,6 +108,8 @@ def shot_summary(
         d0_mm=model.d0_mm,
         vc_filter_cfc=model.vc_filter_cfc,
         vc_samples=samples,
+        armor_layers=armor_layers,
+        velocity_m_s=velocity_m_s,
     )
     s["energy"] = energy_summary(raw)
     s["mesh_quality"] = mesh_quality_summary(model, raw)

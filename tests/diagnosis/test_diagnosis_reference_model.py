@@ -7,9 +7,11 @@ at a strength the diagnosis is not told, solved at mesh_scale 0.5 while the diag
 seed. The diagnosis from the baseline, over every physical and reference-model effect of the
 catalog, must rank the hidden effect first (or in a reported tie) and say it is of the
 reference-model kind; its intervals must hold the hidden parameters (or the identifiable
-combination the hidden one, where the report says they are not separable); every scalar's |z|
-must fall to within 3 after it. Null case: the same numbers without an effect recommend
-nothing. Slow: about forty thorax solves per case.
+combination the hidden one, where the report says they are not separable); the scalars' chi2
+must fall, and each scalar's residual after it must be within 3 sigma plus the mesh
+difference of that number (mesh 1 against 0.5, the larger of the baseline's and the hidden
+effect's own, measured here as the channel protocol measures it). Null case: the same numbers
+without an effect recommend nothing. Slow: about forty thorax solves per case.
 """
 
 from __future__ import annotations
@@ -87,6 +89,19 @@ def reported_numbers(effects, seed: int) -> ChannelSet:
     return ChannelSet(source="reference model", format="json", scalars=parse_scalars_json(rows))
 
 
+def mesh_difference(effects) -> dict[str, float]:
+    """|value at mesh 1 - value at mesh 0.5| of each reported number, the larger of the
+    baseline's and the run with ``effects``'."""
+    out = {}
+    for pointer in REPORTED:
+        out[pointer] = max(
+            abs(float(lookup(solve(spec(1.0, e)).summary, pointer))
+                - float(lookup(solve(spec(0.5, e)).summary, pointer)))
+            for e in (None, effects)
+        )  # fmt: skip
+    return out
+
+
 def hidden_inside(name: str, item) -> bool:
     effect = catalog()[name]
     ident = item.get("identifiable") or {}
@@ -114,9 +129,13 @@ def test_hidden_reference_model_effect_is_found_from_reported_numbers(name):
     assert item["plausible"]
     assert hidden_inside(name, item), (item["params"], item["param_intervals"])
     before = {e["name"]: e["z"] for e in report["baseline"]["scalars"]}
-    after = {e["name"]: e["z"] for e in item["scalars"]}
-    assert sum(z * z for z in after.values()) < sum(z * z for z in before.values())
-    assert all(abs(z) <= 3.0 for z in after.values()), after
+    after = {e["name"]: e for e in item["scalars"]}
+    assert sum(e["z"] ** 2 for e in after.values()) < sum(z * z for z in before.values())
+    mesh = mesh_difference([(name, HIDDEN[name])])
+    for s in measurement.scalars:
+        e = after[s.name]
+        tolerance = 3.0 * s.sigma + mesh[s.pointer]
+        assert abs(e["residual"]) <= tolerance, (s.name, e["residual"], s.sigma, mesh[s.pointer])
 
 
 def test_reported_numbers_without_an_effect_recommend_nothing():

@@ -2,7 +2,11 @@
 
 Every history channel of every shot must match to ``HISTORY_TOL`` of that channel's range in the
 reference, and every summary number to ``SUMMARY_RTOL`` relative (with an absolute floor of the
-same size for numbers at zero); strings, booleans and the set of pointers must be equal.
+same size for numbers at zero), but the fitted forms' numbers (``/fits/``) to ``FIT_RTOL``: they
+come from iterative least squares stopped when a step lowers the SSR by less than 1e-8
+(``outputs.fit_stress.FTOL``), so a history that moves at round-off (another CPU's vector
+instructions) moves a fitted parameter or its standard error by up to about sqrt(1e-8) of it;
+strings, booleans and the set of pointers must be equal.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from generate_reference import CASES, REFERENCE_FILE, run_case
 
 HISTORY_TOL = 1e-9  # of the channel's range in the reference
 SUMMARY_RTOL = 1e-9
+FIT_RTOL = 1e-4
 
 
 def _reference() -> dict:
@@ -29,7 +34,8 @@ def summary_mismatches(stored: dict, fresh: dict) -> list[str]:
     for pointer in sorted(set(stored) & set(fresh)):
         a, b = stored[pointer], fresh[pointer]
         if isinstance(a, float) and isinstance(b, float | int) and not isinstance(b, bool):
-            if not math.isclose(a, b, rel_tol=SUMMARY_RTOL, abs_tol=SUMMARY_RTOL):
+            tol = FIT_RTOL if pointer.startswith("/fits/") else SUMMARY_RTOL
+            if not math.isclose(a, b, rel_tol=tol, abs_tol=tol):
                 bad.append(f"{pointer}: {a!r} -> {b!r}")
         elif a != b:
             bad.append(f"{pointer}: {a!r} -> {b!r}")
@@ -62,6 +68,9 @@ def test_the_comparison_catches_a_moved_number():
     assert summary_mismatches(stored, dict(stored)) == []
     assert summary_mismatches(stored, {"/bfd/peak_mm": 10.0 * (1 + 1e-8), "/setup": "thorax"})
     assert summary_mismatches(stored, {"/bfd/peak_mm": 10.0})
+    fit = {"/fits/heart.stress/se/A": 2.0}
+    assert summary_mismatches(fit, {"/fits/heart.stress/se/A": 2.0 * (1 + 1e-6)}) == []
+    assert summary_mismatches(fit, {"/fits/heart.stress/se/A": 2.0 * (1 + 1e-3)})
     shot = {"channels": {"bfd": [0.0, 1.0, 2.0]}}
     assert history_mismatches([shot], [shot]) == []
     assert history_mismatches([shot], [{"channels": {"bfd": [0.0, 1.0, 2.0 + 1e-8]}}])
