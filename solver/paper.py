@@ -6,27 +6,18 @@ set-ups); the targets are the project's own copy (``solver/data/paper_targets.js
 
 from __future__ import annotations
 
-from importlib import resources
 from typing import Any
 
 from .model import simulate
-from .outputs.paper_compare import compare_with_paper
+from .outputs.paper_compare import PAPER_SPEC_FILES, compare_with_paper, load_paper_specs
 from .spec import parse_spec
 
-PAPER_SPEC_FILES = {
-    "thorax": "paper_b1.json",
-    "free_standing": "paper_free_standing.json",
-    "filling_block": "paper_filling_block.json",
-}
+__all__ = ["PAPER_SPEC_FILES", "format_paper_table", "paper_summaries", "paper_table"]
 
 
 def paper_summaries() -> dict[str, dict[str, Any]]:
     """Run the paper's three set-ups and return their summaries by set-up name."""
-    folder = resources.files("solver").joinpath("data", "paper_specs")
-    return {
-        name: simulate(parse_spec(folder.joinpath(file).read_text())).summary
-        for name, file in PAPER_SPEC_FILES.items()
-    }
+    return {name: simulate(parse_spec(data)).summary for name, data in load_paper_specs().items()}
 
 
 def paper_table() -> list[dict[str, Any]]:

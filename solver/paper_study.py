@@ -14,13 +14,11 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from importlib import resources
 from typing import Any
 
 from .effects import catalog
 from .model import model_fingerprint, simulate
-from .outputs.paper_compare import compare_with_paper
-from .paper import PAPER_SPEC_FILES
+from .outputs.paper_compare import compare_with_paper, load_paper_specs
 from .result import Result
 from .spec import JobSpec, parse_spec, with_effects
 from .validation.diagnosis.diagnose import diagnose
@@ -35,10 +33,7 @@ EffectUse = tuple[str, dict[str, float]]
 
 def paper_specs() -> dict[str, JobSpec]:
     """The paper's three set-ups as shipped (``solver/data/paper_specs``), by set-up name."""
-    folder = resources.files("solver").joinpath("data", "paper_specs")
-    return {
-        name: parse_spec(folder.joinpath(f).read_text()) for name, f in PAPER_SPEC_FILES.items()
-    }
+    return {k: parse_spec(data) for k, data in load_paper_specs().items()}
 
 
 class SolveCache:
@@ -183,7 +178,8 @@ def paper_study(
         effects = trial
         revisions.append({"revision": len(revisions), "added": {
             "name": best["effect"], "kind": best["kind"], "params": best["params"],
-            "delta_bic": best["delta_bic"]}, "reason": reason, **outcome})  # fmt: skip
+            "delta_bic": best["delta_bic"]}, "reason": reason, **outcome,
+            **costs(revisions[-1], outcome)})  # fmt: skip
         say(_line(revisions[-1]))
     return {
         "revisions": revisions,
@@ -192,6 +188,19 @@ def paper_study(
         "solves": {"solved": solve.solves, "reused": solve.reused},
         "summary": study_summary(revisions, known),
     }
+
+
+def costs(before: dict[str, Any], after: dict[str, Any]) -> dict[str, Any]:
+    """What a revision that lowered the table's chi2 cost elsewhere: the set-ups whose own
+    chi2 rose (by how much) and the rows it took out of their bands."""
+    worse = {
+        k: {"before": before["chi2_by_setup"].get(k, 0.0), "after": v}
+        for k, v in after["chi2_by_setup"].items()
+        if v > before["chi2_by_setup"].get(k, 0.0) * (1.0 + 1e-9)
+    }
+    was = {r["quantity"]: r["pass"] for r in before["rows"]}
+    left = [r["quantity"] for r in after["rows"] if was.get(r["quantity"]) and not r["pass"]]
+    return {"setups_worse": worse, "rows_left_band": left}
 
 
 def study_summary(revisions: list[dict[str, Any]], known: dict[str, Any]) -> dict[str, Any]:

@@ -340,6 +340,14 @@ def study_section(study: dict) -> str:
             f"| {by.get('free_standing', 0):.4g} | {by.get('filling_block', 0):.4g} "
             f"| {r['rows_in_band']} |"
         )
+    for r in revs[1:]:
+        worse = r.get("setups_worse") or {}
+        left = r.get("rows_left_band") or []
+        if worse or left:
+            parts = [f"{k} chi2 {v['before']:.4g} -> {v['after']:.4g}" for k, v in worse.items()]
+            parts += [f"`{q}` left its band" for q in left]
+            lines.append(f"- Revision {r['revision']} lowered the total but cost: "
+                         + "; ".join(parts) + ".")  # fmt: skip
     lines += ["", "Each row's value at every revision (a star: inside its band):", ""]
     head = "| quantity | set-up | paper | band | " + " | ".join(
         f"rev {r['revision']}" for r in revs

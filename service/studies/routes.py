@@ -12,7 +12,7 @@ from ..deps import DatabaseDep, ReadSession
 from ..fields import PathCount, PathId
 from ..pages import Limit, Page
 from . import service
-from .schemas import RevisionIn, RevisionOut, StudyIn, StudyOut, StudySummary
+from .schemas import PaperStudyIn, RevisionIn, RevisionOut, StudyIn, StudyOut, StudySummary
 
 router = APIRouter(prefix="/v1/studies", tags=["studies"])
 
@@ -31,6 +31,25 @@ def create_study(
         tenant.id, request.url.path, idempotency_key, body.model_dump(mode="json")
     )
     study = service.create(db, tenant_id=tenant.id, body=body, idem=idem)
+    response.headers["Location"] = f"/v1/studies/{study.id}"
+    return study
+
+
+@router.post("/paper", status_code=201, response_model=StudyOut)
+def create_paper_study(
+    body: PaperStudyIn,
+    tenant: CurrentTenant,
+    db: DatabaseDep,
+    request: Request,
+    response: Response,
+    idempotency_key: Annotated[str | None, Header()] = None,
+) -> StudyOut:
+    """The paper as a study: its table (paper_targets.json) stored as a scalar measurement and
+    its three set-ups' shipped specs as revision 0, queued to run and score."""
+    idem = idempotency.claim(
+        tenant.id, request.url.path, idempotency_key, body.model_dump(mode="json")
+    )
+    study = service.create_paper_study(db, tenant_id=tenant.id, body=body, idem=idem)
     response.headers["Location"] = f"/v1/studies/{study.id}"
     return study
 

@@ -30,6 +30,14 @@ class StudyIn(BaseModel):
     shot: Annotated[int, Field(ge=1, le=20)] = 1
 
 
+class PaperStudyIn(BaseModel):
+    """The paper's study: its table as a scalar measurement and its three set-ups' specs."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: Annotated[Text, Field(max_length=200)] | None = None
+
+
 class RevisionIn(BaseModel):
     """Revision n: the study's spec with ``spec_patch`` (RFC 7386) merged in, then ``effects``
     added (an effect of the same name is replaced)."""

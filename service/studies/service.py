@@ -36,6 +36,7 @@ from .models import Study, StudyRevision
 from .schemas import (
     ErrorHistory,
     ErrorHistoryRow,
+    PaperStudyIn,
     RevisionIn,
     RevisionOut,
     Score,
@@ -99,6 +100,42 @@ def create(
         study_id = done
     with db.session() as session:
         return describe(session, tenant_id=tenant_id, study_id=study_id)
+
+
+PAPER_MEASUREMENT_NAME = "the paper's table (paper_targets.json)"
+
+
+def create_paper_study(
+    db: Database, *, tenant_id: int, body: PaperStudyIn, idem: idempotency.Claim | None = None
+) -> StudyOut:
+    """The paper as a study: a measurement of its table's scalars (built from
+    ``solver/data/paper_targets.json``, ``validation.paper_scalars``) and the three shipped
+    set-ups' specs as revision 0 (``babt paper --study`` runs the same loop in process)."""
+    from solver.outputs.paper_compare import load_paper_specs
+    from solver.validation.paper_scalars import paper_scalar_measurement, paper_scalars_json
+
+    done = idempotency.replay(db, idem)
+    if done is not None:
+        with db.session() as session:
+            return describe(session, tenant_id=tenant_id, study_id=done)
+    table = paper_scalar_measurement()
+    measurement_id = measurements.store(
+        db,
+        tenant_id=tenant_id,
+        channels=table,
+        name=PAPER_MEASUREMENT_NAME,
+        format="scalars",
+        source_filename="paper_targets.json",
+        sha256=measurements.sha256_json(paper_scalars_json()),
+        mapping=None,
+    )
+    specs = {k: parse_spec(v) for k, v in load_paper_specs().items()}
+    study = StudyIn(
+        measurement_id=measurement_id,
+        specs=specs,  # type: ignore[arg-type]
+        name=body.name or "the paper (Gui, Zhu et al., CMES 148(1) 2026)",
+    )
+    return create(db, tenant_id=tenant_id, body=study, idem=idem)
 
 
 def _insert_study(

@@ -35,6 +35,21 @@ STAGE_III_ORDER_EVENTS = (
 )
 
 
+PAPER_SPEC_FILES = {
+    "thorax": "paper_b1.json",
+    "free_standing": "paper_free_standing.json",
+    "filling_block": "paper_filling_block.json",
+}  # the paper's three set-ups, shipped under solver/data/paper_specs
+
+
+def load_paper_specs() -> dict[str, dict[str, Any]]:
+    """The paper's three set-ups' specs as JSON objects, by set-up name (not yet parsed)."""
+    folder = resources.files("solver").joinpath("data", "paper_specs")
+    return {
+        k: json.loads(folder.joinpath(f).read_text("utf-8")) for k, f in PAPER_SPEC_FILES.items()
+    }
+
+
 def load_paper_targets() -> dict[str, Any]:
     """The paper's numbers shipped with the solver (``solver/data/paper_targets.json``)."""
     text = resources.files("solver").joinpath("data", PAPER_TARGETS_FILE).read_text("utf-8")
