@@ -2,6 +2,8 @@
 #   docker compose -f docker/compose.yml up --build --scale worker=4
 # More worker hosts join by running the same image's `babt worker` with DATABASE_URL pointing at
 # this PostgreSQL: the database is the queue and the record, nothing else is shared.
+# What one PostgreSQL carries against the number of workers: benchmarks/bench_scaleout.py (the
+# figures are in the README, "Scale-out on one PostgreSQL").
 name: babt
 
 x-babt-env: &babt-env
