@@ -291,13 +291,12 @@ def plot_study(study: dict) -> None:
     ax.set_ylabel("chi-squared of the paper's table (sum of z^2)")
     ax.set_title("The paper as a study: error by revision (each adds the recommended effect)")
     twin = ax.twinx()
-    twin.step(x, [r["rows_in_band"] for r in revs], where="mid", color="#CC79A7",
-              label="rows in band")  # fmt: skip
+    twin.plot(x, [r["rows_in_band"] for r in revs], "D:", color="#CC79A7", label="rows in band")
     twin.set_ylim(0, revs[0]["n_rows"] + 0.5)
     twin.set_ylabel(f"rows in band (of {revs[0]['n_rows']})")
     lines = ax.get_legend_handles_labels()
     more = twin.get_legend_handles_labels()
-    ax.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8, loc="lower left")
+    ax.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8, loc="upper right")
     fig.tight_layout()
     fig.savefig(IMG / "paper_study_error.png", dpi=120)
     plt.close(fig)
@@ -340,6 +339,7 @@ def study_section(study: dict) -> str:
             f"| {by.get('free_standing', 0):.4g} | {by.get('filling_block', 0):.4g} "
             f"| {r['rows_in_band']} |"
         )
+    lines.append("")
     for r in revs[1:]:
         worse = r.get("setups_worse") or {}
         left = r.get("rows_left_band") or []
