@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from .base import DEFAULT_URL
-from .errors import BabtError, WaitTimeout
+from .errors import BabtError, ConnectionFailed, WaitTimeout
 from .models import Job, ResultSummary
 from .sync import Client
 
@@ -95,6 +95,8 @@ def submit_command(args: argparse.Namespace) -> int:
             summary = babt.result(job)
         except WaitTimeout as exc:
             return _fail(str(exc), 1)
+        except ConnectionFailed as exc:
+            return _fail(f"no answer from {url}: {exc.detail}", 2)
         except BabtError as exc:
             fields = "; ".join(f"{e.get('field')}: {e.get('message')}" for e in exc.errors)
             return _fail(fields or exc.detail or str(exc), 2 if exc.status < 500 else 1)

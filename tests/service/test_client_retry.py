@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import random
+import socket
 from typing import Any
 
 import httpx
@@ -150,3 +151,22 @@ def test_async_client_retries_the_same_way() -> None:
     assert asyncio.run(go()) == JOB["id"]
     assert [r.headers["idempotency-key"] for r in script.requests] == ["mine"] * 3
     assert 2.0 <= sleeps[0] <= 2.2 and 0.0 <= sleeps[1] <= 1.0
+
+
+def test_babt_submit_without_a_key_or_a_service(
+    tmp_path: Any, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from service.cli import main
+
+    spec = tmp_path / "spec.json"
+    spec.write_text('{"projectile": {"velocity_m_s": 800}}')
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("BABT_API_KEY", raising=False)
+    assert main(["submit", str(spec)]) == 2
+    assert "no API key" in capsys.readouterr().err
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    assert main(["submit", str(spec), "--key", "k", "--url", f"http://127.0.0.1:{port}"]) == 2
+    err = capsys.readouterr().err
+    assert f"no answer from http://127.0.0.1:{port}" in err and "ConnectError" in err
