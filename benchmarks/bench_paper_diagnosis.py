@@ -50,6 +50,8 @@ def main() -> None:
     wall = time.perf_counter() - t0
     print(f"diagnosis of the paper's table: {wall:.1f} s on {args.workers} solver thread(s)")
     print(f"solves: {solve.solves} run, {solve.reused} reused; {len(candidates)} candidates")
+    for site, (n, t_solve, t_print) in solve.by_site.items():
+        print(f"  {site}: {int(n)} solves, {t_solve:.1f} s solving, {t_print:.1f} s fingerprinting")
     for item in report["ranking"][:3]:
         print(f"  {item['effect']} ({item['kind']}): delta BIC {item['delta_bic']}")
     print(f"verdict: {report['verdict']}")

@@ -13,6 +13,7 @@ used; no effect is ever written into a preset.
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -49,16 +50,25 @@ class SolveCache:
         self._lock = threading.Lock()
         self.solves = 0
         self.reused = 0
+        # by impact site: [solves, seconds solving, seconds fingerprinting]
+        self.by_site: dict[str, list[float]] = {}
 
     def __call__(self, spec: JobSpec) -> Result:
+        t0 = time.perf_counter()
         key = model_fingerprint(spec)
+        t1 = time.perf_counter()
+        site = str(spec.impact_site.preset)
         with self._lock:
+            tally = self.by_site.setdefault(site, [0, 0.0, 0.0])
+            tally[2] += t1 - t0
             if key is not None and key in self._results:
                 self.reused += 1
                 return self._results[key]
         result = simulate(spec)
         with self._lock:
             self.solves += 1
+            tally[0] += 1
+            tally[1] += time.perf_counter() - t1
             if key is not None:
                 self._results.setdefault(key, result)
         return result
