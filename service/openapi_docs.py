@@ -293,20 +293,20 @@ _PARAM = re.compile(r"\{([^}]+)\}")
 
 
 def _add_links(schema: dict[str, Any]) -> None:
-    """Each ``POST P`` answering 201 or 202 links to ``GET P/{x}``: ``x`` from the answer's
-    member of that name when its schema has one (a revision's ``n``), else from its ``id``; the
-    path parameters of ``P`` itself from the request."""
+    """Each ``POST P`` answering 201 or 202 links to ``GET P/{x}`` (a named maker under a
+    collection, ``POST C/name`` with no ``GET C/name/{x}``, to ``GET C/{x}``): ``x`` from the
+    answer's member of that name when its schema has one (a revision's ``n``), else from its
+    ``id``; the path parameters of ``P`` itself from the request."""
     paths = schema.get("paths", {})
     component_schemas = schema.get("components", {}).get("schemas", {})
     for path, ops in paths.items():
         post = ops.get("post")
         if post is None:
             continue
-        for target, target_ops in paths.items():
-            get = target_ops.get("get")
-            match = re.fullmatch(re.escape(path) + r"/\{([^}/]+)\}", target)
-            if get is None or match is None or "operationId" not in get:
-                continue
+        parent, _, last = path.rpartition("/")
+        bases = [path] if last.startswith("{") else [path, parent]
+        for target, target_ops, match in _reads(paths, bases):
+            get = target_ops["get"]
             new = match.group(1)
             for status in ("201", "202"):
                 answer = post.get("responses", {}).get(status)
@@ -323,6 +323,17 @@ def _add_links(schema: dict[str, Any]) -> None:
                         "description": f"`{source}` of the answer reads it: GET {target}",
                     }
                 }
+
+
+def _reads(paths: dict[str, Any], bases: list[str]) -> list[tuple[str, Any, re.Match[str]]]:
+    """The first of ``bases`` with a ``GET base/{x}``: [(its path, its operations, match)]."""
+    for base in bases:
+        for target, target_ops in paths.items():
+            get = target_ops.get("get")
+            match = re.fullmatch(re.escape(base) + r"/\{([^}/]+)\}", target)
+            if get is not None and match is not None and "operationId" in get:
+                return [(target, target_ops, match)]
+    return []
 
 
 def _members(answer: dict[str, Any], component_schemas: dict[str, Any]) -> set[str]:

@@ -149,11 +149,14 @@ def test_every_creating_post_links_to_the_get_of_what_it_made(spec: dict[str, An
         assert len(links) == 1, (path, links)
         (link,) = links.values()
         target_method, target = ids[link["operationId"]]
-        assert target_method == "GET" and target.startswith(path + "/{"), (path, target)
+        # a named maker under a collection (POST /v1/studies/paper) reads from the collection
+        base = path if target.startswith(path + "/{") else path.rpartition("/")[0]
+        assert target_method == "GET" and target.startswith(base + "/{"), (path, target)
         assert set(link["parameters"]) == set(re.findall(r"\{([^}]+)\}", target))
         linked.add(path)
     assert {"/v1/jobs", "/v1/measurements", "/v1/comparisons", "/v1/studies"} <= linked
     assert "/v1/studies/{study_id}/revisions" in linked
+    assert "/v1/studies/paper" in linked
 
 
 def test_following_the_link_of_a_submitted_job_reads_it(
